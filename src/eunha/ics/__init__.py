@@ -1,1 +1,34 @@
+"""Initial conditions: built-in problems and files.
 
+``make_initial_conditions(params)`` returns ``{"gas": ParticleSet, "dm": ..., "stars": ...}`` for the
+``InitialConditions`` section; the ``type`` key selects a generator from :data:`GENERATORS`.
+"""
+
+from __future__ import annotations
+
+from ..config.schema import Parameters
+from ..particles import ParticleSet
+from .from_file import read_initial_conditions
+from .problems.riemann import make_riemann
+
+__all__ = ["GENERATORS", "make_initial_conditions", "ICError"]
+
+
+class ICError(Exception):
+    """Initial conditions are missing or invalid; the message names the file or key and the problem."""
+
+
+def _from_file(params: Parameters) -> dict[str, ParticleSet]:
+    return read_initial_conditions(params.InitialConditions.path, params)
+
+
+GENERATORS = {"riemann": make_riemann, "file": _from_file}
+
+
+def make_initial_conditions(params: Parameters) -> dict[str, ParticleSet]:
+    """Build (or read) the initial particles described by ``params``."""
+    kind = params.InitialConditions.type
+    try:
+        return GENERATORS[kind](params)
+    except (ValueError, OSError) as exc:
+        raise ICError(f"InitialConditions ({kind}): {exc}") from None

@@ -1,1 +1,1 @@
-
+"""Built-in test problems (initial conditions generated from the parameter file)."""

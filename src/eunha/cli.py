@@ -1,0 +1,110 @@
+"""The ``eunha`` command line.
+
+    eunha run PARAMS.yml [--output-dir DIR] [-P Section:key=value ...] [--quiet] [--debug]
+    eunha check PARAMS.yml [-P ...]          validate and print the resolved parameters; runs nothing
+    eunha params --template                  print a documented template generated from the schema
+
+Bad input (malformed YAML, unknown keys, wrong types, out-of-range values, missing or invalid initial
+conditions, an unwritable output directory) ends with a one-line message on stderr naming the file and the
+key, and exit status 2, before any work is done.  ``--debug`` shows the Python traceback too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+__all__ = ["main"]
+
+EXIT_USAGE = 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="eunha", description="EUNHA cosmological TreePM + SPH simulation code")
+    p.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = p.add_subparsers(dest="command")
+
+    def common(sp):
+        sp.add_argument("params", help="YAML parameter file")
+        sp.add_argument("-P", dest="overrides", action="append", default=[], metavar="Section:key=value",
+                        help="override one parameter (repeatable)")
+        sp.add_argument("--debug", action="store_true", help="show Python tracebacks")
+
+    r = sub.add_parser("run", help="run a simulation")
+    common(r)
+    r.add_argument("--output-dir", default=None, help="output directory (overrides Output.directory)")
+    r.add_argument("--quiet", action="store_true", help="only warnings and errors")
+    c = sub.add_parser("check", help="validate a parameter file and print the resolved parameters")
+    common(c)
+    t = sub.add_parser("params", help="parameter-file helpers")
+    t.add_argument("--template", action="store_true", help="print a documented template")
+    return p
+
+
+def _fail(msg: str, debug: bool, code: int = EXIT_USAGE) -> int:
+    if debug:
+        import traceback
+
+        traceback.print_exc()
+    print(f"eunha: error: {msg}", file=sys.stderr)
+    return code
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    if args.version:
+        from . import __version__
+
+        print(f"eunha {__version__}")
+        return 0
+    if args.command is None:
+        _parser().print_help()
+        return EXIT_USAGE
+    if args.command == "params":
+        from .config import parameters_template
+
+        if not args.template:
+            print("eunha params: use --template", file=sys.stderr)
+            return EXIT_USAGE
+        sys.stdout.write(parameters_template())
+        return 0
+
+    from .config import ConfigError, dump_parameters, load_parameters
+
+    debug = args.debug
+    try:
+        params = load_parameters(args.params, args.overrides)
+    except ConfigError as exc:
+        return _fail(str(exc), debug)
+    if args.command == "check":
+        sys.stdout.write(dump_parameters(params))
+        return 0
+
+    logging.basicConfig(
+        level=logging.WARNING if args.quiet else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s" if debug else "%(message)s",
+        stream=sys.stderr,
+    )
+    from .ics import ICError
+    from .io.snapshot import SnapshotError
+    from .simulation import RunError, Simulation
+    from .analysis.post_run import post_run
+
+    try:
+        sim = Simulation(params, args.output_dir)
+    except (ICError, RunError, SnapshotError) as exc:
+        return _fail(f"{args.params}: {exc}", debug)
+    try:
+        summary = sim.run()
+    except (RunError, SnapshotError) as exc:
+        return _fail(f"{args.params}: {exc}", debug, code=1 if sim.step_count > 0 else EXIT_USAGE)
+    except KeyboardInterrupt:
+        return _fail("interrupted", debug, code=130)
+    if params.Output.check_after_run:
+        post_run(params, summary)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

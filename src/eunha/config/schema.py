@@ -1,0 +1,250 @@
+"""Parameter-file schema: one pydantic model per YAML section.
+
+Every default lives here and only here; ``eunha params --template`` is generated from these models, so the
+template and the code cannot disagree.  Unknown keys are errors (``extra="forbid"``), and every constraint that
+protects a run from nonsense (negative densities, ``gamma <= 1``, ``n_ngb < 2``, an end time before the start)
+is a field constraint, so it is reported before any work is done.
+
+Conventions (DESIGN.md): CamelCase sections, snake_case keys, values in internal units unless the key name
+carries a unit.  Internal units are set by the ``Units`` section (cgs conversion factors).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+__all__ = [
+    "Parameters",
+    "RunSection",
+    "UnitsSection",
+    "HydroSection",
+    "GravitySection",
+    "TimeIntegrationSection",
+    "OutputSection",
+    "RiemannICs",
+    "FileICs",
+    "FluidState",
+]
+
+
+class _Section(BaseModel):
+    """Base for every section: unknown keys are errors, values are validated on assignment too."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+def _finite(v: float, name: str) -> float:
+    if v is None:
+        return v
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number, got {v}")
+    return v
+
+
+class RunSection(_Section):
+    """What is simulated: geometry of the computational domain and the random seed."""
+
+    name: str = Field("eunha", description="Name of the run (used in logs and snapshot headers).")
+    dimension: Literal[1, 2, 3] = Field(3, description="Number of spatial dimensions (1, 2 or 3).")
+    box_size: float | list[float] = Field(
+        1.0,
+        description="Box side length (internal length units); a scalar for a cube or a list of three "
+        "lengths [Lx, Ly, Lz]. In 1D only Lx is used, in 2D only Lx and Ly.",
+    )
+    periodic: bool = Field(True, description="Periodic boundary conditions (minimum image).")
+    seed: int = Field(42, ge=0, description="Seed of every random number stream of the run.")
+
+    @field_validator("box_size")
+    @classmethod
+    def _check_box(cls, v):
+        vals = [v] if isinstance(v, (int, float)) else list(v)
+        if isinstance(v, list) and len(v) != 3:
+            raise ValueError("box_size must be a number or a list of exactly three numbers")
+        for x in vals:
+            _finite(x, "box_size")
+            if x <= 0:
+                raise ValueError(f"box_size must be positive, got {x}")
+        return v
+
+    def box_vector(self) -> list[float]:
+        """Box lengths as three floats."""
+        if isinstance(self.box_size, list):
+            return [float(x) for x in self.box_size]
+        return [float(self.box_size)] * 3
+
+
+class UnitsSection(_Section):
+    """Internal unit system, given by its cgs conversion factors (GADGET convention)."""
+
+    length_in_cm: float = Field(1.0, gt=0, description="Internal length unit in cm (1 kpc = 3.085678e21).")
+    mass_in_g: float = Field(1.0, gt=0, description="Internal mass unit in g (1e10 Msun = 1.98841e43).")
+    velocity_in_cm_per_s: float = Field(
+        1.0, gt=0, description="Internal velocity unit in cm/s (1 km/s = 1e5)."
+    )
+
+    @field_validator("*")
+    @classmethod
+    def _fin(cls, v, info):
+        return _finite(v, info.field_name)
+
+
+class FluidState(_Section):
+    """A uniform fluid state (rho, P, v) as in the paper's section 6.1."""
+
+    rho: float = Field(..., gt=0, description="Density (internal units).")
+    P: float = Field(..., gt=0, description="Pressure (internal units).")
+    v: float = Field(0.0, description="Velocity along x (internal units).")
+
+    @field_validator("*")
+    @classmethod
+    def _fin(cls, v, info):
+        return _finite(v, info.field_name)
+
+
+class RiemannICs(_Section):
+    """Built-in 1D shock tube in a periodic box 0 <= x < Lx.
+
+    The left state fills [0, Lx/2), the right state [Lx/2, Lx), so there are two discontinuities (at Lx/2
+    and at 0 == Lx) whose waves do not meet before the comparison times of the paper's problems for Lx = 2.
+    Particles have equal masses and are spaced by the density (a regular lattice in each half).
+    """
+
+    type: Literal["riemann"] = "riemann"
+    left: FluidState = Field(..., description="Left state (rho, P, v) on [0, Lx/2).")
+    right: FluidState = Field(..., description="Right state (rho, P, v) on [Lx/2, Lx).")
+    particles_left: int = Field(
+        2400,
+        ge=8,
+        le=50_000_000,
+        description="Number of particles in the left half; the right half gets "
+        "particles_left * rho_right / rho_left (equal particle masses).",
+    )
+
+
+class FileICs(_Section):
+    """Initial conditions read from an HDF5 file in the eunha / GADGET layout (/PartType0 ...)."""
+
+    type: Literal["file"] = "file"
+    path: str = Field(..., description="Path of the HDF5 initial-condition file (relative to the parameter file).")
+
+
+InitialConditions = Annotated[Union[RiemannICs, FileICs], Field(discriminator="type")]
+
+
+class HydroSection(_Section):
+    """Hydrodynamics: entropy-conserving SPH (paper section 3, Springel & Hernquist 2002)."""
+
+    enabled: bool = Field(True, description="Compute hydrodynamic forces on gas particles.")
+    scheme: Literal["entropy_sph"] = Field("entropy_sph", description="SPH scheme (see eunha.hydro.SCHEMES).")
+    kernel: Literal["cubic_spline"] = Field("cubic_spline", description="Smoothing kernel (Monaghan 1992).")
+    gamma: float = Field(5.0 / 3.0, gt=1.0, le=10.0, description="Adiabatic index; must be > 1.")
+    n_ngb: int = Field(
+        32,
+        ge=2,
+        le=1024,
+        description="Number of nearest neighbours, counting the particle itself; the smoothing length "
+        "(kernel support radius) is the distance to the n_ngb-th nearest gas particle (paper section 3.3).",
+    )
+    alpha_viscosity: float = Field(1.0, ge=0.0, le=10.0, description="Artificial viscosity alpha (paper eq. 22).")
+    balsara_switch: bool = Field(False, description="Multiply the viscosity by the Balsara (1995) shear limiter.")
+    min_density: float = Field(
+        0.0, ge=0.0, description="Floor on the SPH density (internal units); 0 disables the floor."
+    )
+
+    @field_validator("gamma", "alpha_viscosity", "min_density")
+    @classmethod
+    def _fin(cls, v, info):
+        return _finite(v, info.field_name)
+
+
+class GravitySection(_Section):
+    """Self-gravity (tree for isolated boxes, TreePM for periodic ones)."""
+
+    enabled: bool = Field(False, description="Compute self-gravity for all particle types.")
+
+
+class TimeIntegrationSection(_Section):
+    """Kick-drift-kick leapfrog on an integer power-of-two timeline (paper section 4, eq. 29)."""
+
+    time_begin: float = Field(0.0, description="Start time (internal units).")
+    time_end: float = Field(..., description="End time (internal units); must be after time_begin.")
+    courant: float = Field(0.15, gt=0.0, le=1.0, description="Courant factor C of dt = C h / v_sig (eq. 27).")
+    max_step: float | None = Field(
+        None, gt=0.0, description="Largest allowed step (internal time units); default (time_end - time_begin)/16."
+    )
+    max_level: int = Field(
+        40,
+        ge=4,
+        le=60,
+        description="Depth of the integer timeline: the smallest possible step is (time_end - time_begin) / 2**max_level.",
+    )
+    max_steps: int = Field(10_000_000, ge=1, description="Abort after this many steps (a runaway guard).")
+
+    @field_validator("time_begin", "time_end", "courant", "max_step")
+    @classmethod
+    def _fin(cls, v, info):
+        return _finite(v, info.field_name)
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.time_end <= self.time_begin:
+            raise ValueError(
+                f"time_end ({self.time_end}) must be after time_begin ({self.time_begin})"
+            )
+        return self
+
+
+class OutputSection(_Section):
+    """Snapshots and logs."""
+
+    directory: str | None = Field(
+        None, description="Output directory; default output/<Run.name> under the working directory."
+    )
+    basename: str = Field("snapshot", pattern=r"^[A-Za-z0-9_.-]+$", description="Snapshot file name prefix.")
+    times: list[float] = Field(
+        default_factory=list,
+        description="Simulation times at which snapshots are written; a snapshot is always written at time_end.",
+    )
+    initial_snapshot: bool = Field(False, description="Also write a snapshot of the initial conditions.")
+    log_every: int = Field(100, ge=1, description="Write a progress line to the log every this many steps.")
+    check_after_run: bool = Field(
+        True, description="Run the problem's analytic comparison (figure + errors) at the end, where one exists."
+    )
+
+    @field_validator("times")
+    @classmethod
+    def _fin_times(cls, v):
+        for t in v:
+            _finite(t, "times")
+        return sorted(v)
+
+
+class Parameters(_Section):
+    """A complete run description (one YAML file)."""
+
+    Run: RunSection = Field(default_factory=RunSection)
+    Units: UnitsSection = Field(default_factory=UnitsSection)
+    InitialConditions: InitialConditions
+    Hydro: HydroSection = Field(default_factory=HydroSection)
+    Gravity: GravitySection = Field(default_factory=GravitySection)
+    TimeIntegration: TimeIntegrationSection
+    Output: OutputSection = Field(default_factory=OutputSection)
+
+    @model_validator(mode="after")
+    def _cross_checks(self):
+        ti = self.TimeIntegration
+        for t in self.Output.times:
+            if t < ti.time_begin or t > ti.time_end:
+                raise ValueError(
+                    f"Output.times: {t} lies outside [time_begin, time_end] = [{ti.time_begin}, {ti.time_end}]"
+                )
+        ic = self.InitialConditions
+        if isinstance(ic, RiemannICs):
+            if self.Run.dimension != 1:
+                raise ValueError("InitialConditions.type riemann needs Run.dimension = 1")
+            if not self.Run.periodic:
+                raise ValueError("InitialConditions.type riemann needs Run.periodic = true")
+        return self
