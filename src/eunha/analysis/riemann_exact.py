@@ -388,9 +388,9 @@ def sample(
     if not (np.isfinite(t) and t >= 0.0):
         raise ValueError(f"t must be finite and >= 0, got {t}")
     w = _pattern(rho_l, u_l, p_l, rho_r, u_r, p_r, gamma)
-    rho = np.empty_like(x)
-    u = np.empty_like(x)
-    p = np.empty_like(x)
+    rho = np.full_like(x, np.nan)  # NaN positions stay NaN
+    u = np.full_like(x, np.nan)
+    p = np.full_like(x, np.nan)
 
     def fill(mask, r, v, q):
         rho[mask] = r if np.ndim(r) == 0 else r[mask]
