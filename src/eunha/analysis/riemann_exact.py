@@ -29,9 +29,9 @@ Method
 * :math:`u_* = \tfrac12 (u_L + u_R) + \tfrac12 [f_R(p_*) - f_L(p_*)]` (eq. 4.9).
 * The wave pattern is sampled as in section 4.5 (eqs. 4.50-4.56, figures 4.14-4.15).
 * Vacuum (section 4.6): a vacuum initial state (``rho == 0`` and ``p == 0`` on one side,
-  eqs. 4.76-4.80) and the generation of vacuum when the pressure positivity condition
+  sections 4.6.1-4.6.2) and the generation of vacuum when the pressure positivity condition
   :math:`(\Delta u)_{\rm crit} = 2(a_L + a_R)/(\gamma - 1) > u_R - u_L` (eq. 4.40) fails
-  (eqs. 4.81-4.83) are sampled exactly by :func:`sample`. :func:`solve_star_state` has no star
+  (section 4.6.3) are sampled exactly by :func:`sample`. :func:`solve_star_state` has no star
   state to return in those cases and raises :class:`VacuumError`.
 
 Conventions
@@ -248,13 +248,13 @@ def _pattern(rho_l, u_l, p_l, rho_r, u_r, p_r, gamma) -> dict:
     a_l = math.sqrt(gamma * p_l / rho_l) if not vac_l else 0.0
     a_r = math.sqrt(gamma * p_r / rho_r) if not vac_r else 0.0
     g1 = gamma - 1.0
-    if vac_r:  # eq. 4.77-4.80: left rarefaction into vacuum
+    if vac_r:  # Toro 4.6.1: left rarefaction into a right vacuum
         return {"kind": "right_vacuum", "head_l": u_l - a_l, "front_l": u_l + 2.0 * a_l / g1,
                 "a_l": a_l, "a_r": a_r}
-    if vac_l:  # eq. 4.81-4.82 mirror: right rarefaction into vacuum
+    if vac_l:  # Toro 4.6.2: right rarefaction into a left vacuum
         return {"kind": "left_vacuum", "head_r": u_r + a_r, "front_r": u_r - 2.0 * a_r / g1,
                 "a_l": a_l, "a_r": a_r}
-    if 2.0 * (a_l + a_r) / g1 <= u_r - u_l:  # eq. 4.40 fails: generated vacuum, eq. 4.83
+    if 2.0 * (a_l + a_r) / g1 <= u_r - u_l:  # eq. 4.40 fails: generated vacuum, Toro 4.6.3
         return {"kind": "generated_vacuum", "head_l": u_l - a_l, "front_l": u_l + 2.0 * a_l / g1,
                 "head_r": u_r + a_r, "front_r": u_r - 2.0 * a_r / g1, "a_l": a_l, "a_r": a_r}
     p_s, u_s = solve_star_state(rho_l, u_l, p_l, rho_r, u_r, p_r, gamma)
@@ -303,7 +303,7 @@ def wave_speed_bounds(
     Outside ``s_min * t <= x - x0 <= s_max * t`` the solution equals the initial data. The speeds
     are the left shock speed S_L (Toro eq. 4.52) or left rarefaction head u_L - a_L (eq. 4.55)
     and the right shock speed S_R (eq. 4.59) or right rarefaction head u_R + a_R (eq. 4.62);
-    with a vacuum initial state the vacuum front speed (eqs. 4.79, 4.82) bounds that side.
+    with a vacuum initial state the vacuum front speed u_K -/+ 2 a_K/(gamma-1) (Toro 4.6) bounds that side.
 
     Returns
     -------
@@ -375,7 +375,7 @@ def sample(
     -------
     rho, u, p : ndarray
         Density, velocity and pressure, arrays shaped like ``x``. In vacuum regions
-        (Toro eqs. 4.80, 4.83) ``rho = p = 0`` and ``u = 0`` by convention.
+        (Toro section 4.6) ``rho = p = 0`` and ``u = 0`` by convention.
 
     Notes
     -----
@@ -411,7 +411,7 @@ def sample(
     a_l, a_r = w["a_l"], w["a_r"]
 
     if kind in ("right_vacuum", "generated_vacuum"):
-        # left rarefaction running into vacuum, eq. 4.80
+        # left rarefaction running into vacuum (Toro 4.6.1): fan of eq. 4.56
         m_l = xi < w["head_l"]
         m_fan = (xi >= w["head_l"]) & (xi < w["front_l"])
         fill(m_l, rho_l, u_l, p_l)
@@ -420,7 +420,7 @@ def sample(
         if kind == "right_vacuum":
             fill(xi >= w["front_l"], 0.0, 0.0, 0.0)
             return rho, u, p
-        # generated vacuum, eq. 4.83
+        # generated vacuum (Toro 4.6.3) between the fronts S*L and S*R
         m_vac = (xi >= w["front_l"]) & (xi < w["front_r"])
         m_rfan = (xi >= w["front_r"]) & (xi < w["head_r"])
         fill(m_vac, 0.0, 0.0, 0.0)
@@ -429,7 +429,7 @@ def sample(
         fill(xi >= w["head_r"], rho_r, u_r, p_r)
         return rho, u, p
 
-    if kind == "left_vacuum":  # eq. 4.81-4.82
+    if kind == "left_vacuum":  # Toro 4.6.2
         fill(xi < w["front_r"], 0.0, 0.0, 0.0)
         m_rfan = (xi >= w["front_r"]) & (xi < w["head_r"])
         fr, fu, fp = _fan_right(xi, rho_r, u_r, p_r, a_r, gamma)
