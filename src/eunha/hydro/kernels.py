@@ -275,12 +275,13 @@ def min_image(dx, box_a, periodic):
     Returns
     -------
     float
-        ``dx - box_a * round(dx / box_a)`` (round half away from zero), in
-        ``[-box_a/2, box_a/2]``.  The map is exactly odd
+        ``dx`` if ``|dx| <= box_a/2``, else ``dx - box_a * round(dx / box_a)`` (round half away
+        from zero); in ``[-box_a/2, box_a/2]`` for any ``dx``.  The map is exactly odd
         (``min_image(-dx) == -min_image(dx)`` bitwise), which the pair loops rely on for momentum
         conservation to round-off.
     """
-    if periodic and box_a > 0.0:
+    # the division is only paid for pairs that actually cross the box (|dx| > L/2)
+    if periodic and box_a > 0.0 and abs(dx) > 0.5 * box_a:
         return dx - box_a * _rint(dx / box_a)
     return dx
 
