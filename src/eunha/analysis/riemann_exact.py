@@ -303,7 +303,8 @@ def wave_speed_bounds(
     Outside ``s_min * t <= x - x0 <= s_max * t`` the solution equals the initial data. The speeds
     are the left shock speed S_L (Toro eq. 4.52) or left rarefaction head u_L - a_L (eq. 4.55)
     and the right shock speed S_R (eq. 4.59) or right rarefaction head u_R + a_R (eq. 4.62);
-    with a vacuum initial state the vacuum front speed u_K -/+ 2 a_K/(gamma-1) (Toro 4.6) bounds that side.
+    with a vacuum initial state the vacuum front speed u_K -/+ 2 a_K/(gamma-1) (Toro 4.6)
+    bounds that side.
 
     Returns
     -------
