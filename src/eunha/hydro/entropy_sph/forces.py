@@ -15,12 +15,14 @@ Artificial viscosity (Monaghan 1997; paper eqs. 20-24), for approaching pairs on
     v_sig  = c_i + c_j - 3 w_ij                               (w_ij < 0)
     Pi_ij  = - alpha/2 v_sig w_ij / rho_ij * (B_i + B_j)/2,   rho_ij = (rho_i + rho_j)/2
     a_i^V  = - sum_j m_j Pi_ij grad_i Wbar_ij,   grad_i Wbar = (grad_i W(h_i) + grad_i W(h_j))/2
-    dA_i/dt = (gamma - 1) / (2 rho_i^(gamma-1)) sum_j m_j Pi_ij w_ij |grad_i Wbar_ij|_r
+    dA_i/dt = (gamma - 1) / (2 rho_i^(gamma-1)) sum_j m_j Pi_ij w_ij Wbar'_ij,
+    Wbar'_ij = (dW/dr(r_ij, h_i) + dW/dr(r_ij, h_j)) / 2
 
-where ``B`` is the Balsara factor (pass ones to disable) and the last factor is
-``(dW/dr(h_i) + dW/dr(h_j))/2``, i.e. ``v_ij . grad_i Wbar`` with the relative velocity along the
-pair taken as ``w_ij`` (the Hubble flow included, as the heating is by the physical velocity
-difference).  The entropy changes only through viscosity.
+where ``B`` is the Balsara factor (pass ones to disable).  ``w_ij Wbar'_ij`` is
+``v_ij . grad_i Wbar_ij`` with the relative velocity along the pair taken as ``w_ij``, i.e. with
+the Hubble flow included (the heating is by the physical velocity difference); for
+``hubble_flow = 0`` it is exactly ``v_ij . grad_i Wbar_ij``.  The entropy changes only through
+viscosity, and the viscous heating equals minus the viscous work, pair by pair.
 
 Courant signal velocity (paper eq. 28): ``vsig_i = max(2 c_i, max_j (c_i + c_j - 3 min(0, w_ij)))``
 over neighbours ``j != i``.
@@ -275,7 +277,8 @@ def sph_forces(
     -------
     dict
         ``acc`` (n, 3) total hydro acceleration, ``dentropy_dt`` (n,), ``vsig_max`` (n,),
-        ``h_over_vsig`` (n,) = ``h_i / vsig_i`` (inf where ``vsig = 0``); with
+        ``h_over_vsig`` (n,) = ``h_i / vsig_i`` (inf where ``vsig = 0``; ``h`` is the support
+        radius; the paper's eq. 27 is ``C h / vsig``, GADGET-2 uses ``2 C h / vsig``); with
         ``return_viscous`` also ``acc_visc`` and ``acc_pressure`` (n, 3).
     """
     pos, vel, mass, h, box3, targets = _prepare_common(pos, vel, mass, h, box, periodic, targets)
