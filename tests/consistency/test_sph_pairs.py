@@ -205,7 +205,8 @@ def dense_reference(s, alpha, bal):
     gbar = 0.5 * (g_i + g_j)
     acc_v = -(m[None, :, None] * (Pi * gbar)[..., None] * e).sum(1)
     dadt = (GAMMA - 1) / (2 * rho ** (GAMMA - 1)) * (m[None, :] * Pi * gbar * w).sum(1)
-    vsig = np.maximum(2 * c, np.where(inside, c[:, None] + c[None, :] - 3 * np.minimum(w, 0), 0).max(1))
+    pair_vsig = np.where(inside, c[:, None] + c[None, :] - 3 * np.minimum(w, 0), 0)
+    vsig = np.maximum(2 * c, pair_vsig.max(1))
     return dict(rho=rho, drho_dh=drho, f_gradh=fgr, acc=acc_p + acc_v, acc_visc=acc_v,
                 dentropy_dt=dadt, vsig_max=vsig)
 

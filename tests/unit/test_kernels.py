@@ -1,6 +1,7 @@
 """Unit tests of the SPH kernels and the periodic helpers in eunha.hydro.kernels.
 
-Convention under test: h is the kernel support radius, W(r, h) = sigma_d h^-d F(r/h), W = 0 for r >= h.
+Convention under test: h is the kernel support radius, W(r, h) = sigma_d h^-d F(r/h),
+W = 0 for r >= h.
 """
 
 import math

@@ -68,7 +68,7 @@ KERNEL_IDS = {"cubic_spline": CUBIC_SPLINE, "wendland_c2": WENDLAND_C2}
 
 
 def kernel_id(name: str | int) -> int:
-    """Integer kernel id from a name in :data:`KERNEL_IDS` (an int is checked and passed through)."""
+    """Integer kernel id from a name in :data:`KERNEL_IDS` (an int is checked, passed through)."""
     if isinstance(name, (int,)) and not isinstance(name, bool):
         if name not in KERNEL_IDS.values():
             raise ValueError(f"unknown kernel id {name}; known: {sorted(KERNEL_IDS.values())}")
@@ -134,7 +134,7 @@ def kernel_shape(q, ndim, kid=0):
 
 @njit(cache=True)
 def kernel_shape_dq(q, ndim, kid=0):
-    """Derivative ``dF_d/dq`` of :func:`kernel_shape`, 0 for ``q >= 1`` (both kernels are C1 there)."""
+    """Derivative ``dF_d/dq`` of :func:`kernel_shape`; 0 for ``q >= 1`` (both kernels are C1)."""
     if q >= 1.0:
         return 0.0
     if kid == 0:

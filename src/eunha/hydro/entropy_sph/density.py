@@ -168,7 +168,8 @@ def sph_density(
 
     ``rho_i = sum_j m_j W(r_ij, h_i)`` (self included), ``f_i = (1 + h_i/(d rho_i) drho_i/dh_i)^-1``
     (paper eq. 19 with ``1/3 -> 1/d``), ``div v`` and ``|curl v|`` by the standard SPH estimators
-    times ``f_i`` (so ``div v = -(1/rho) drho/dt``; module docstring).  ``h`` is the kernel support radius (GADGET convention).
+    times ``f_i`` (so ``div v = -(1/rho) drho/dt``; module docstring).  ``h`` is the kernel
+    support radius (GADGET convention).
 
     Parameters
     ----------

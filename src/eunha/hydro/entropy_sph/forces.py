@@ -7,11 +7,11 @@ For every target ``i``, summing over neighbours ``j != i`` with ``r_ij < max(h_i
 
 Pressure force with grad-h terms (paper eq. 18)::
 
-    a_i^P = - sum_j m_j [ f_i P_i/rho_i^2 grad_i W(r_ij, h_i) + f_j P_j/rho_j^2 grad_i W(r_ij, h_j) ]
+    a_i^P = - sum_j m_j [f_i P_i/rho_i^2 grad_i W(r_ij, h_i) + f_j P_j/rho_j^2 grad_i W(r_ij, h_j)]
 
 Artificial viscosity (Monaghan 1997; paper eqs. 20-24), for approaching pairs only::
 
-    w_ij   = v_ij . x_ij / r_ij + H r_ij                     (H = ``hubble_flow``; 0 if not comoving)
+    w_ij   = v_ij . x_ij / r_ij + H r_ij                 (H = ``hubble_flow``; 0 if not comoving)
     v_sig  = c_i + c_j - 3 w_ij                               (w_ij < 0)
     Pi_ij  = - alpha/2 v_sig w_ij / rho_ij * (B_i + B_j)/2,   rho_ij = (rho_i + rho_j)/2
     a_i^V  = - sum_j m_j Pi_ij grad_i Wbar_ij,   grad_i Wbar = (grad_i W(h_i) + grad_i W(h_j))/2
@@ -47,7 +47,9 @@ from numba import njit, prange
 from eunha.hydro.entropy_sph.density import _prepare_common
 from eunha.hydro.kernels import kernel_id, kernel_norm, kernel_shape_dq, min_image
 
-__all__ = ["sph_forces", "balsara_switch", "pressure", "sound_speed", "force_loop", "particle_state"]
+__all__ = [
+    "sph_forces", "balsara_switch", "pressure", "sound_speed", "force_loop", "particle_state",
+]
 
 #: Default small-number term of the Balsara switch, in units of c/h (GADGET-2's choice).
 BALSARA_EPS = 1.0e-4
@@ -287,7 +289,8 @@ def sph_forces(
     entropy = np.ascontiguousarray(entropy, dtype=np.float64)
     f_gradh = np.ascontiguousarray(f_gradh, dtype=np.float64)
     balsara = np.ascontiguousarray(balsara, dtype=np.float64)
-    for name, arr in (("rho", rho), ("entropy", entropy), ("f_gradh", f_gradh), ("balsara", balsara)):
+    per_particle = (("rho", rho), ("entropy", entropy), ("f_gradh", f_gradh), ("balsara", balsara))
+    for name, arr in per_particle:
         if arr.shape != (npart,):
             raise ValueError(f"{name} must be (N,) = ({npart},), got {arr.shape}")
     offsets = np.ascontiguousarray(offsets, dtype=np.int64)
