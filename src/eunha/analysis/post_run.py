@@ -21,13 +21,20 @@ def _riemann(params, summary) -> dict:
     right = (ic.right.rho, ic.right.P, ic.right.v)
     box = params.Run.box_vector()[0]
     gamma = params.Hydro.gamma
-    snaps = [s for s in summary.snapshots]
+    snaps = []
     results = {}
-    for s in snaps:
-        errs = riemann_errors(s, left, right, gamma, box)
+    for s in summary.snapshots:
+        try:
+            errs = riemann_errors(s, left, right, gamma, box)
+        except ValueError as exc:  # the waves of the two discontinuities have met: no exact solution
+            log.info("%s: no exact comparison (%s)", s.name, exc)
+            continue
+        snaps.append(s)
         results[s.name] = errs
         log.info("%s: t = %g  N_window = %d  L1(rho) = %.4f  L1(v) = %.4f  L1(P) = %.4f", s.name,
                  errs["time"], errs["n_window"], errs["L1_rho"], errs["L1_v"], errs["L1_P"])
+    if not snaps:
+        return results
     fig = plot_riemann(snaps, left, right, gamma, box, summary.output_dir / "riemann.png", params.Run.name)
     log.info("figure: %s", fig)
     return results
