@@ -1,1 +1,315 @@
+"""Self-gravity: tree for isolated systems, TreePM for periodic boxes, and their references.
 
+Public front end (the numba kernels live in ``_direct.py``, ``_tree_moments.py``,
+``_tree_walk.py``, ``pm.py``, ``ewald.py``):
+
+* :func:`accelerations`, :func:`potential`, :func:`accelerations_and_potential`: tree-only when
+  ``box_size`` is None, TreePM otherwise (paper Sect. 2, eq. 6-7: the sum
+  ``-sum_j m_j x_j / |x_j|^3`` in simulation units is what these compute, with ``G`` given);
+* references: :func:`direct_summation` (isolated) and :func:`ewald_summation` (periodic);
+* external potentials: :class:`Hernquist`, :data:`EXTERNAL_POTENTIALS`,
+  :func:`external_accelerations`, :func:`external_potential`.
+
+Conventions: positions (N, 3) float64 (comoving in cosmological runs: the result is then the
+comoving peculiar acceleration ``-grad_x phi`` with the mean density removed, to be scaled by
+the integrator's cosmological factors); masses (N,) or scalar; ``softening`` is the
+Plummer-equivalent ``eps`` (scalar or per particle), implemented with the GADGET-2 cubic spline of
+support ``h = 2.8 eps`` (Newtonian beyond ``h``; pairs use ``max(h_i, h_j)``); see
+:mod:`eunha.gravity.softening`.  Results are in units of ``G M / L^2`` (acceleration) and
+``G M / L`` (potential).
+"""
+
+from __future__ import annotations
+
+from ._direct import direct_summation
+from .ewald import EWALD_MADELUNG, ewald_summation
+from .external import (
+    EXTERNAL_POTENTIALS,
+    Hernquist,
+    external_accelerations,
+    external_potential,
+    make_external,
+)
+from .softening import PLUMMER_TO_SPLINE
+from .treepm import default_pm_grid, evaluate
+
+__all__ = [
+    "EWALD_MADELUNG",
+    "EXTERNAL_POTENTIALS",
+    "PLUMMER_TO_SPLINE",
+    "Hernquist",
+    "accelerations",
+    "accelerations_and_potential",
+    "default_pm_grid",
+    "direct_summation",
+    "ewald_summation",
+    "external_accelerations",
+    "external_potential",
+    "make_external",
+    "potential",
+]
+
+_COMMON_DOC = """
+    Parameters
+    ----------
+    positions : (N, 3) float64
+        Particle positions.  Periodic runs: any values, wrapped into ``[0, box_size)``.
+    masses : (N,) float64 or float
+        Particle masses.
+    softening : float or (N,) float64
+        Plummer-equivalent softening ``eps`` (spline support ``h = 2.8 eps``); 0 for Newton
+        (coincident particles then exert no force on each other; never NaN).
+    box_size : float, optional
+        None: isolated system, tree only.  Otherwise the side ``L`` of the periodic cube:
+        TreePM with the Ewald convention (neutralising uniform background, zero-mean potential).
+    theta : float
+        Geometric opening angle: a node of side ``l`` whose centre of mass is offset ``delta``
+        from its cell centre is used as a multipole if ``r > l / theta + delta``.
+    pm_grid : int, optional
+        PM mesh cells per side (periodic only).  Default :func:`default_pm_grid`: the smallest
+        power of two >= ``2 N^(1/3)`` (and >= 16).
+    G : float
+        Gravitational constant in internal units.
+    active : None, (N,) bool or (n,) int array
+        Targets.  None: all particles, result has N rows in input order.  Otherwise the result
+        has one row per active particle, in the order of ``active`` (for a mask, increasing
+        index: ``np.flatnonzero(active)``).  All particles are always sources.
+    criterion : {"geometric", "relative"}
+        ``relative``: GADGET's criterion ``G M l^2 / r^4 <= alpha |a_old|`` (Springel 2005,
+        eq. 18) with ``old_accelerations`` (N or n rows), or a first geometric pass at
+        ``theta`` if None.
+    alpha : float
+        Tolerance of the relative criterion.
+    old_accelerations : array, optional
+        Previous accelerations for the relative criterion.
+    quadrupole : bool
+        Use quadrupole moments (default) or monopoles only.
+    r_s_cells : float
+        TreePM split scale ``r_s`` in mesh cells (Springel 2005: 1.25).
+    r_cut_rs : float
+        Short-range cut radius in units of ``r_s`` (4.5): nodes whose particles all lie beyond
+        it are skipped.
+    assignment : {"tsc", "cic"}
+        PM window (TSC default; CIC is ~4x less accurate in the pair test).
+    differentiation : {"spectral", "fd4"}
+        PM gradient.
+    workers : int, optional
+        FFT threads (default: numba's thread count).  Tree walks use numba's threads
+        (``numba.set_num_threads``); results do not depend on the thread count.
+    tree : eunha.tree.Tree, optional
+        Reuse a tree built on these positions with ``leaf_size`` 8 (and the same box).
+    stats : dict, optional
+        Filled with timings and interaction counts.
+"""
+
+
+def _kw(
+    theta,
+    pm_grid,
+    G,
+    active,
+    criterion,
+    alpha,
+    old_accelerations,
+    quadrupole,
+    r_s_cells,
+    r_cut_rs,
+    assignment,
+    differentiation,
+    workers,
+    tree,
+    stats,
+):
+    return {
+        "theta": theta,
+        "pm_grid": pm_grid,
+        "G": G,
+        "active": active,
+        "criterion": criterion,
+        "alpha": alpha,
+        "old_accelerations": old_accelerations,
+        "quadrupole": quadrupole,
+        "r_s_cells": r_s_cells,
+        "r_cut_rs": r_cut_rs,
+        "assignment": assignment,
+        "differentiation": differentiation,
+        "workers": workers,
+        "tree": tree,
+        "stats": stats,
+    }
+
+
+def accelerations(
+    positions,
+    masses,
+    softening,
+    *,
+    box_size=None,
+    theta=0.5,
+    pm_grid=None,
+    G=1.0,
+    active=None,
+    criterion="geometric",
+    alpha=0.005,
+    old_accelerations=None,
+    quadrupole=True,
+    r_s_cells=1.25,
+    r_cut_rs=4.5,
+    assignment="tsc",
+    differentiation="spectral",
+    workers=None,
+    tree=None,
+    stats=None,
+):
+    """Gravitational accelerations ``a_i = -grad phi(x_i)`` by tree (isolated) or TreePM.
+
+    Accuracy at the defaults (relative force error ``|a - a_ref| / |a_ref|``, measured in
+    ``tests/consistency`` and ``benchmarks/GRAVITY_RESULTS.md``): isolated Plummer sphere and
+    Hernquist halo of 1e4-1e5 particles against direct summation, median ~4e-4 and 99th
+    percentile ~2e-3; periodic clustered (Plummer clumps) 32^3 box against Ewald, rms ~1e-3;
+    the two-particle force within 0.4% of Ewald from 0.1 cell to L/2.
+    """
+    acc, _ = evaluate(
+        positions,
+        masses,
+        softening,
+        box_size=box_size,
+        want_acc=True,
+        want_pot=False,
+        **_kw(
+            theta,
+            pm_grid,
+            G,
+            active,
+            criterion,
+            alpha,
+            old_accelerations,
+            quadrupole,
+            r_s_cells,
+            r_cut_rs,
+            assignment,
+            differentiation,
+            workers,
+            tree,
+            stats,
+        ),
+    )
+    return acc
+
+
+def potential(
+    positions,
+    masses,
+    softening,
+    *,
+    box_size=None,
+    theta=0.5,
+    pm_grid=None,
+    G=1.0,
+    active=None,
+    criterion="geometric",
+    alpha=0.005,
+    old_accelerations=None,
+    quadrupole=True,
+    r_s_cells=1.25,
+    r_cut_rs=4.5,
+    assignment="tsc",
+    differentiation="spectral",
+    workers=None,
+    tree=None,
+    stats=None,
+):
+    """Gravitational potential ``phi_i`` by tree (isolated) or TreePM.
+
+    Isolated: ``phi_i = -G sum_{j != i} m_j psi(r_ij)`` (self term excluded).  Periodic: the
+    Ewald potential (zero mean over the box) plus the self-image term ``-G m_i c`` with
+    ``c = -2.8373 / L`` (so that ``0.5 sum m_i phi_i`` is the total energy).  Accuracy at the
+    defaults: isolated median relative error ~3e-5; periodic errors ~1e-3 of the potential's
+    spread.  Returns (N,) or (n_active,) float64 (see ``active``).
+    """
+    _, pot = evaluate(
+        positions,
+        masses,
+        softening,
+        box_size=box_size,
+        want_acc=False,
+        want_pot=True,
+        **_kw(
+            theta,
+            pm_grid,
+            G,
+            active,
+            criterion,
+            alpha,
+            old_accelerations,
+            quadrupole,
+            r_s_cells,
+            r_cut_rs,
+            assignment,
+            differentiation,
+            workers,
+            tree,
+            stats,
+        ),
+    )
+    return pot
+
+
+def accelerations_and_potential(
+    positions,
+    masses,
+    softening,
+    *,
+    box_size=None,
+    theta=0.5,
+    pm_grid=None,
+    G=1.0,
+    active=None,
+    criterion="geometric",
+    alpha=0.005,
+    old_accelerations=None,
+    quadrupole=True,
+    r_s_cells=1.25,
+    r_cut_rs=4.5,
+    assignment="tsc",
+    differentiation="spectral",
+    workers=None,
+    tree=None,
+    stats=None,
+):
+    """Both :func:`accelerations` and :func:`potential` from one walk: ``(acc, pot)``."""
+    return evaluate(
+        positions,
+        masses,
+        softening,
+        box_size=box_size,
+        want_acc=True,
+        want_pot=True,
+        **_kw(
+            theta,
+            pm_grid,
+            G,
+            active,
+            criterion,
+            alpha,
+            old_accelerations,
+            quadrupole,
+            r_s_cells,
+            r_cut_rs,
+            assignment,
+            differentiation,
+            workers,
+            tree,
+            stats,
+        ),
+    )
+
+
+for _f in (accelerations, potential, accelerations_and_potential):
+    _f.__doc__ = (_f.__doc__ or "") + _COMMON_DOC
+    _f.__doc__ += """
+    Returns
+    -------
+    (N, 3) or (n_active, 3) float64 accelerations and/or (N,) or (n_active,) potentials.
+    """
+del _f

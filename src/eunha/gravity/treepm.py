@@ -1,0 +1,351 @@
+"""The gravity engine: tree (isolated) and TreePM (periodic) force evaluation.
+
+Isolated systems: Barnes-Hut tree with monopole + quadrupole moments and the spline-softened
+Newtonian kernel (:mod:`eunha.gravity.softening`).
+
+Periodic boxes (TreePM, Bagla 2002; Springel 2005; the GOTPM method of Dubinski et al. 2004 that
+the EUNHA paper builds on): the potential of each particle is split as
+
+    1/r = erf(r / 2 r_s) / r  +  erfc(r / 2 r_s) / r
+          (long range: PM mesh)   (short range: tree, minimum image, nodes beyond r_cut skipped)
+
+with ``r_s = r_s_cells * L / pm_grid`` (default 1.25 cells) and ``r_cut = r_cut_rs * r_s``
+(default 4.5).  Only nodes whose particles all lie beyond ``r_cut`` are dropped; pairs and
+multipoles that are computed use the exact short-range kernel (so the two-particle force is
+exact at any separation up to the PM error; the dropped tail is at most
+``erfc(2.25) + 4.5/sqrt(pi) exp(-5.06) = 1.75 %`` of the Newtonian pair force of those far
+particles, and largely cancels in a many-particle system).
+
+The periodic potential includes each particle's interaction with its own images and the
+neutralising background (the Ewald self term ``-G m_i c`` with ``c = -2.8373/L``), so that
+``0.5 sum_i m_i phi_i`` is the total potential energy; the k = 0 mode is zero (mean density
+acts as a neutralising background, the Ewald convention).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numba
+import numpy as np
+import scipy.special
+
+from ..tree import build_tree
+from ._tree_moments import compute_moments
+from ._tree_walk import POLY_DEGREE, gravity_group_walk, group_nodes, pack_nodes
+from .pm import pm_long_range
+from .softening import PLUMMER_TO_SPLINE
+
+__all__ = ["default_pm_grid", "evaluate", "target_indices"]
+
+log = logging.getLogger(__name__)
+
+#: Accepted leaves with fewer particles than this are summed exactly (a quadrupole costs about
+#: three pair interactions).
+LEAF_MULTIPOLE_MIN = 4
+#: Targets are walked in groups: the largest tree nodes holding at most this many particles.
+GROUP_SIZE = 16
+#: Capacity of the per-group interaction lists (flushed when full).
+LIST_CAP = 2048
+
+
+_POLYS: dict = {}
+
+
+def short_range_polys():
+    """Coefficients (3, 23) of the polynomial fits used by the short-range walk.
+
+    Rows: ``erfc(x)``, ``exp(-x^2)`` and ``erfc(x) + 2x/sqrt(pi) exp(-x^2)`` on ``0 <= x <= 4``,
+    as power series in ``t = x/2 - 1`` (Chebyshev interpolants of degree 18 converted to the
+    monomial basis; max abs error 1.2e-7, checked in tests/unit/test_gravity_softening.py).
+    Computed once per process.
+    """
+    if "p" not in _POLYS:
+        from numpy.polynomial import chebyshev as cheb
+
+        def fc(t):
+            return scipy.special.erfc(2.0 * (t + 1.0))
+
+        def fe(t):
+            return np.exp(-((2.0 * (t + 1.0)) ** 2))
+
+        def ff(t):
+            x = 2.0 * (t + 1.0)
+            return scipy.special.erfc(x) + 2.0 / math.sqrt(math.pi) * x * np.exp(-x * x)
+
+        out = np.empty((3, POLY_DEGREE + 1))
+        for row, f in enumerate((fc, fe, ff)):
+            out[row] = cheb.cheb2poly(cheb.chebinterpolate(f, POLY_DEGREE))
+        _POLYS["p"] = np.ascontiguousarray(out)
+    return _POLYS["p"]
+
+
+def default_pm_grid(n_particles):
+    """Default PM mesh: the smallest power of two >= ``2 N^(1/3)`` (at least 16, so that
+    ``r_cut = 5.6`` cells stays below ``L/2``).
+
+    Two mesh cells per mean interparticle spacing keep ``r_cut = 4.5 r_s = 5.6`` cells at
+    2.8 interparticle spacings, i.e. ~90 particles inside the short-range sphere of a uniform
+    box; measured to be the fastest choice at equal accuracy (benchmarks/GRAVITY_RESULTS.md).
+    """
+    side = 2.0 * float(n_particles) ** (1.0 / 3.0)
+    ng = 16
+    while ng < side * (1.0 - 1e-12):
+        ng *= 2
+    return ng
+
+
+def target_indices(active, n):
+    """Original indices of the targets: all (``None``), a boolean mask, or an index array."""
+    if active is None:
+        return np.arange(n, dtype=np.int64)
+    act = np.asarray(active)
+    if act.dtype == bool:
+        if act.shape != (n,):
+            raise ValueError(f"boolean active mask must have shape ({n},)")
+        return np.flatnonzero(act).astype(np.int64)
+    act = act.astype(np.int64).reshape(-1)
+    if act.size and (act.min() < 0 or act.max() >= n):
+        raise IndexError("active indices out of range")
+    return act
+
+
+def evaluate(
+    positions,
+    masses,
+    softening,
+    *,
+    box_size=None,
+    theta=0.5,
+    pm_grid=None,
+    G=1.0,
+    active=None,
+    want_acc=True,
+    want_pot=False,
+    criterion="geometric",
+    alpha=0.005,
+    old_accelerations=None,
+    quadrupole=True,
+    leaf_size=8,
+    r_s_cells=1.25,
+    r_cut_rs=4.5,
+    assignment="tsc",
+    differentiation="spectral",
+    workers=None,
+    tree=None,
+    stats=None,
+    group_size=GROUP_SIZE,
+):
+    """Tree or TreePM accelerations/potentials; see :func:`eunha.gravity.accelerations`.
+
+    Extra parameters (keyword only)
+    -------------------------------
+    want_acc, want_pot : bool
+        What to compute.
+    criterion : {"geometric", "relative"}
+        Opening criterion; ``relative`` uses ``old_accelerations`` or, if None, a first
+        geometric pass at ``theta``.
+    alpha : float
+        Tolerance of the relative criterion.
+    quadrupole : bool
+        Include the quadrupole terms.
+    leaf_size : int
+        Maximum particles per tree leaf.
+    r_s_cells, r_cut_rs : float
+        Split scale in mesh cells and cut radius in units of ``r_s``.
+    assignment, differentiation : str
+        PM window (``tsc``/``cic``) and gradient (``spectral``/``fd4``).
+    workers : int, optional
+        FFT threads (default: numba's thread count).
+    tree : eunha.tree.Tree, optional
+        A tree already built on these positions (same box/periodicity) to reuse.
+    stats : dict, optional
+        Filled with timings (s) and interaction counts.
+
+    Returns
+    -------
+    acc : (n, 3) float64 or None
+    pot : (n,) float64 or None
+    """
+    t0 = time.perf_counter()
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    if pos.ndim != 2 or pos.shape[1] != 3:
+        raise ValueError(f"positions must have shape (N, 3), got {pos.shape}")
+    n = pos.shape[0]
+    mass = np.ascontiguousarray(np.broadcast_to(np.asarray(masses, np.float64), (n,)))
+    eps = np.broadcast_to(np.asarray(softening, np.float64), (n,))
+    if np.any(eps < 0):
+        raise ValueError("softening must be >= 0")
+    h = PLUMMER_TO_SPLINE * eps
+    if theta <= 0:
+        raise ValueError("theta must be > 0")
+    tidx = target_indices(active, n)
+    periodic = box_size is not None
+    L = float(box_size) if periodic else 0.0
+    if workers is None:
+        workers = numba.get_num_threads()
+    if tree is None:
+        if periodic:
+            tree = build_tree(pos, box=L, periodic=True, leaf_size=int(leaf_size))
+        else:
+            tree = build_tree(pos, leaf_size=int(leaf_size))
+    elif tree.order.shape[0] != n or bool(tree.periodic) != periodic:
+        raise ValueError("tree does not match the particles / periodicity")
+    t1 = time.perf_counter()
+    order = tree.order
+    mass_t = np.ascontiguousarray(mass[order])
+    h_t = np.ascontiguousarray(h[order])
+    mom = compute_moments(tree, mass_t, h_t)
+    nd = pack_nodes(tree, mom, float(theta))
+    inv = np.empty_like(order)
+    inv[order] = np.arange(n, dtype=np.int64)
+    tk_unsorted = inv[tidx]
+    srt = np.argsort(tk_unsorted, kind="stable")
+    tk = np.ascontiguousarray(tk_unsorted[srt])
+    nt = tk.shape[0]
+    t2 = time.perf_counter()
+
+    if periodic:
+        ng = default_pm_grid(n) if pm_grid is None else int(pm_grid)
+        r_s = float(r_s_cells) * L / ng
+        a_split = 0.5 / r_s
+        rcut2 = (float(r_cut_rs) * r_s) ** 2
+        if float(r_cut_rs) * r_s > 0.5 * L:
+            raise ValueError("r_cut = r_cut_rs * r_s must be <= L/2: use a finer pm_grid")
+    else:
+        ng = 0
+        r_s = 0.0
+        a_split = 0.0
+        rcut2 = 0.0
+
+    polys = short_range_polys()
+    if group_size < 1:
+        raise ValueError("group_size must be >= 1")
+    gs, _ = group_nodes(
+        tree.node_first_child, tree.node_next, tree.node_start, tree.node_count, int(group_size)
+    )
+    goff = np.empty(gs.shape[0] + 1, dtype=np.int64)
+    goff[:-1] = np.searchsorted(tk, gs)
+    goff[-1] = nt
+
+    def walk(crit, acrit, with_pot):
+        acc_t = np.empty((nt, 3))
+        pot_t = np.empty(nt)
+        nint = np.empty(nt, dtype=np.int64)
+        with numba.parallel_chunksize(8):
+            gravity_group_walk(
+                goff,
+                tk,
+                tree.pos,
+                mass_t,
+                h_t,
+                nd,
+                tree.node_first_child,
+                tree.node_next,
+                tree.node_start,
+                tree.node_count,
+                periodic,
+                L,
+                periodic,
+                a_split,
+                rcut2,
+                crit,
+                acrit,
+                bool(quadrupole),
+                LEAF_MULTIPOLE_MIN,
+                float(G),
+                bool(with_pot),
+                LIST_CAP,
+                polys,
+                acc_t,
+                pot_t,
+                nint,
+            )
+        return acc_t, pot_t, nint
+
+    if criterion == "geometric":
+        crit = 0
+        acrit = np.zeros(nt)
+    elif criterion == "relative":
+        crit = 1
+        if old_accelerations is None:
+            a_old, _, _ = walk(0, np.zeros(nt), False)
+            amag = np.sqrt((a_old**2).sum(axis=1))
+            if periodic:
+                a_pm, _ = pm_long_range(
+                    tree.pos,
+                    mass_t,
+                    L,
+                    ng,
+                    r_s,
+                    targets=tree.pos[tk],
+                    G=G,
+                    scheme=assignment,
+                    differentiation=differentiation,
+                    workers=workers,
+                )
+                amag = np.sqrt(((a_old + a_pm) ** 2).sum(axis=1))
+        else:
+            a_o = np.asarray(old_accelerations, dtype=np.float64).reshape(-1, 3)
+            if a_o.shape[0] == n:
+                a_o = a_o[order[tk]]
+            elif a_o.shape[0] == nt:
+                a_o = a_o[srt]
+            else:
+                raise ValueError("old_accelerations must have N or n_active rows")
+            amag = np.sqrt((a_o**2).sum(axis=1))
+        acrit = np.ascontiguousarray(float(alpha) * amag / float(G))
+    else:
+        raise ValueError(f"unknown criterion {criterion!r}")
+
+    acc_t, pot_t, nint = walk(crit, acrit, want_pot)
+    t3 = time.perf_counter()
+    if periodic:
+        a_pm, p_pm = pm_long_range(
+            tree.pos,
+            mass_t,
+            L,
+            ng,
+            r_s,
+            targets=tree.pos[tk],
+            G=G,
+            scheme=assignment,
+            differentiation=differentiation,
+            want_acc=want_acc,
+            want_pot=want_pot,
+            workers=workers,
+        )
+        if want_acc:
+            acc_t += a_pm
+        if want_pot:
+            # remove each particle's own smoothed cloud (-G m / (r_s sqrt(pi))); the PM field
+            # keeps its images and the background, i.e. the Ewald self term.
+            pot_t += p_pm + G * mass_t[tk] / (r_s * math.sqrt(math.pi))
+            # the short-range kernel erfc(r/2r_s)/r has volume integral 4 pi r_s^2 that the
+            # zero-mean (k = 0 removed) Ewald convention does not have: remove that mean
+            pot_t += 4.0 * math.pi * G * (mass.sum() / L**3) * r_s * r_s
+    t4 = time.perf_counter()
+
+    acc = pot = None
+    if want_acc:
+        acc = np.empty((nt, 3))
+        acc[srt] = acc_t
+    if want_pot:
+        pot = np.empty(nt)
+        pot[srt] = pot_t
+    if stats is not None:
+        stats.update(
+            t_tree=t1 - t0,
+            t_moments=t2 - t1,
+            t_walk=t3 - t2,
+            t_pm=t4 - t3,
+            t_total=time.perf_counter() - t0,
+            interactions_mean=float(nint.mean()) if nt else 0.0,
+            pm_grid=ng,
+            r_s=r_s,
+            n_nodes=int(nd.shape[0]),
+        )
+    log.debug("gravity: %d targets, %.3f s", nt, time.perf_counter() - t0)
+    return acc, pot
