@@ -2,9 +2,9 @@
 
 Reduced resolution: a quarter of the examples' particle numbers (270 particles in 0.6 < x < 1.4 for
 problem 1, 256 for problems 2 and 3), so the whole file runs in well under a minute on 2 cores.
-The tolerances are the measured errors at this resolution with ~25% head room; a wrong factor in the
-pressure force, the grad-h term or the viscosity moves them by far more (e.g. dropping f_i doubles the
-problem-1 error, alpha = 0 makes problem 3 oscillate with L1(rho) > 0.15).
+The tolerances are the measured errors at this resolution with ~25% head room.  Measured effect of real
+errors at this resolution: alpha = 0 gives L1(v) = 0.10 on problem 1 and L1(rho) = 0.71 on problem 3;
+dropping the grad-h factor (f_i = 1) gives L1(rho) = 0.054 and L1(P) = 0.059 on problem 3 (twice the bound).
 """
 
 from pathlib import Path
@@ -21,8 +21,8 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "riemann"
 #: (problem, particles_left, comparison time, max L1 of (rho, v, P)); measured values in comments
 CASES = [
     ("problem1", 600, 0.2, (0.0125, 0.020, 0.0175)),  # measured 0.0099, 0.0157, 0.0138
-    ("problem2", 320, 0.15, (0.06, 0.06, 0.06)),  # measured below
-    ("problem3", 320, 0.012, (0.10, 0.06, 0.06)),  # measured below
+    ("problem2", 320, 0.15, (0.014, 0.006, 0.0175)),  # measured 0.0111, 0.0047, 0.0139
+    ("problem3", 320, 0.012, (0.034, 0.013, 0.028)),  # measured 0.0269, 0.0104, 0.0223
 ]
 
 #: total energy (kinetic + thermal) must be conserved to this relative accuracy over problem 1 (issue 2)
@@ -64,8 +64,15 @@ def test_snapshot_between_sync_points_is_predicted(tmp_path):
     snap = read_snapshot(summary.snapshots[0])
     assert snap["header"]["Time"] == pytest.approx(0.0123, abs=1e-15)
     gas = snap["PartType0"]
-    # the density on the left plateau far from the waves is still 1 and h the 7-th neighbour distance
+    # far from the waves the lattice is undisturbed: h is the 7th-neighbour distance (3 spacings, self
+    # counted) and rho the kernel sum over the lattice (0.4% above 1 for h = 3 dx: kernel bias, not error)
+    from eunha.hydro.kernels import kernel_w
+
     x = gas["Coordinates"][:, 0]
     far = (x > 0.3) & (x < 0.7)
-    np.testing.assert_allclose(gas["Density"][far], 1.0, rtol=1e-3)
-    np.testing.assert_allclose(gas["SmoothingLength"][far], 3.0 / 300, rtol=1e-9)
+    dx = 1.0 / 300
+    np.testing.assert_allclose(gas["SmoothingLength"][far], 3 * dx, rtol=1e-9)
+    rho_lattice = dx * sum(kernel_w(abs(j) * dx, 3 * dx, 1) for j in range(-3, 4))
+    np.testing.assert_allclose(gas["Density"][far], rho_lattice, rtol=1e-9)
+    # positions were drifted to the snapshot time: the plateau particles have not moved
+    np.testing.assert_allclose(np.diff(np.sort(x[far])), dx, rtol=1e-6)
