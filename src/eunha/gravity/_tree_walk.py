@@ -65,21 +65,20 @@ ND_COLS = 20
 @njit(cache=True)
 def group_nodes(first_child, nxt, start, count, group_size):
     """Partition the particles into groups: the largest nodes with ``count <= group_size``
-    (or leaves).  Returns ``(gstart, gcount)``, contiguous ranges in tree order, in order."""
+    (or leaves).  Returns the group nodes, in tree order (their particle ranges are
+    contiguous and cover all particles)."""
     m = first_child.shape[0]
-    gs = np.empty(m, dtype=np.int64)
-    gc = np.empty(m, dtype=np.int64)
+    gn = np.empty(m, dtype=np.int64)
     ng = 0
     node = 0
     while node >= 0:
         if count[node] <= group_size or first_child[node] < 0:
-            gs[ng] = start[node]
-            gc[ng] = count[node]
+            gn[ng] = node
             ng += 1
             node = nxt[node]
         else:
             node = first_child[node]
-    return gs[:ng].copy(), gc[:ng].copy()
+    return gn[:ng].copy()
 
 
 @njit(cache=True)
@@ -346,6 +345,7 @@ def _flush(
 @njit(cache=True, parallel=True)
 def gravity_group_walk(
     goff,
+    gnode,
     tk,
     pos,
     mass,
@@ -372,7 +372,8 @@ def gravity_group_walk(
     pot,
     nint,
 ):
-    """Group walk: one tree walk per target group ``tk[goff[g]:goff[g+1]]``.
+    """Group walk: one tree walk per target group ``tk[goff[g]:goff[g+1]]`` (the active
+    particles of group node ``gnode[g]``).
 
     The acceptance tests (module docstring) use the distance from the node to the group's
     bounding box (the nearest any target can be), so an accepted node is accepted for every
@@ -397,12 +398,6 @@ def gravity_group_walk(
         tz = np.empty(nt)
         th = np.empty(nt)
         tkg = np.empty(nt, dtype=np.int64)
-        lox = 1e300
-        loy = 1e300
-        loz = 1e300
-        hix = -1e300
-        hiy = -1e300
-        hiz = -1e300
         hb = 0.0
         acb = 1e300
         for t in range(t0, t1):
@@ -413,23 +408,20 @@ def gravity_group_walk(
             ty[o] = pos[k, 1]
             tz[o] = pos[k, 2]
             th[o] = h[k]
-            lox = min(lox, pos[k, 0])
-            loy = min(loy, pos[k, 1])
-            loz = min(loz, pos[k, 2])
-            hix = max(hix, pos[k, 0])
-            hiy = max(hiy, pos[k, 1])
-            hiz = max(hiz, pos[k, 2])
-            hb = max(hb, h[k])
             if criterion == 1:
                 acb = min(acb, acrit[t])
-        kmin = tk[t0]
-        kmax = tk[t1 - 1]
-        cx = 0.5 * (lox + hix)
-        cy = 0.5 * (loy + hiy)
-        cz = 0.5 * (loz + hiz)
-        bx = 0.5 * (hix - lox)
-        by = 0.5 * (hiy - loy)
-        bz = 0.5 * (hiz - loz)
+        # the group's geometry is that of its whole node (not only of the active targets), so
+        # the interaction lists -- and the results -- do not depend on which targets are active
+        gn = gnode[g]
+        kmin = start[gn]
+        kmax = start[gn] + count[gn] - 1
+        hb = nd[gn, 18]
+        cx = nd[gn, 10]
+        cy = nd[gn, 11]
+        cz = nd[gn, 12]
+        bx = nd[gn, 13]
+        by = nd[gn, 14]
+        bz = nd[gn, 15]
         ax = np.zeros(nt)
         ay = np.zeros(nt)
         az = np.zeros(nt)

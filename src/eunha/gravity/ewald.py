@@ -126,12 +126,12 @@ def ewald_sum(separations, box_size, *, correction=False, nreal=3, hmax2=10, alp
     Parameters
     ----------
     separations : (n, 3) float64
-        ``x_target - x_source`` (any image; the sums are periodic).
+        ``x_target - x_source`` (any image: reduced to the minimum image first).
     box_size : float
         Box side ``L``.
     correction : bool
-        Subtract the nearest-image Newtonian part (``1/r`` and ``-x/r^3`` of the n = 0 image;
-        correct only for separations already reduced to the minimum image).
+        Subtract the nearest-image Newtonian part (``1/r`` and ``-x/r^3`` of the minimum
+        image).
     nreal : int
         Real-space images ``|n_i| <= nreal``.
     hmax2 : int
@@ -149,7 +149,8 @@ def ewald_sum(separations, box_size, *, correction=False, nreal=3, hmax2=10, alp
     L = float(box_size)
     if alpha is None:
         alpha = 2.0 / L
-    d = np.ascontiguousarray(np.atleast_2d(separations), dtype=np.float64)
+    d = np.atleast_2d(np.asarray(separations, dtype=np.float64))
+    d = np.ascontiguousarray(d - L * np.round(d / L))  # the real sum assumes the primary cell
     nvec = _lattice(nreal, 3 * nreal * nreal)
     hvec = _lattice(math.isqrt(hmax2) + 1, hmax2)
     psi = np.empty(d.shape[0])

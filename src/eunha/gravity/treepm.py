@@ -223,11 +223,10 @@ def evaluate(
     polys = short_range_polys()
     if group_size < 1:
         raise ValueError("group_size must be >= 1")
-    gs, _ = group_nodes(
-        tree.node_first_child, tree.node_next, tree.node_start, tree.node_count, int(group_size)
-    )
-    goff = np.empty(gs.shape[0] + 1, dtype=np.int64)
-    goff[:-1] = np.searchsorted(tk, gs)
+    gnode = group_nodes(tree.node_first_child, tree.node_next, tree.node_start,
+                        tree.node_count, int(group_size))
+    goff = np.empty(gnode.shape[0] + 1, dtype=np.int64)
+    goff[:-1] = np.searchsorted(tk, tree.node_start[gnode])
     goff[-1] = nt
 
     def walk(crit, acrit, with_pot):
@@ -237,6 +236,7 @@ def evaluate(
         with numba.parallel_chunksize(8):
             gravity_group_walk(
                 goff,
+                gnode,
                 tk,
                 tree.pos,
                 mass_t,
