@@ -1,1 +1,470 @@
+"""Oct-sibling tree (binary / quad / oct tree in 1D / 2D / 3D) and exact neighbour searches.
 
+The tree is shared by gravity and SPH (paper Sect. 3.3: the N nearest neighbours are found by a
+direct, non-iterative search on the oct-sibling tree, with no trial smoothing length and no
+predict-correct iteration).  Everything here is a thin Python front end; the work is done in numba
+kernels (:mod:`eunha.tree._build`, :mod:`eunha.tree._walk`).
+
+Conventions
+-----------
+* Positions are (N, 3) float64; 1D / 2D runs leave the unused components zero and pass ``ndim``.
+* Periodic boxes: ``box`` gives the periodic length of every used axis; positions are wrapped into
+  ``[0, L)`` and distances are minimum-image per axis.
+* Lengths are in whatever (comoving) units the positions are given in.
+* ``knn`` counts the particle itself (distance 0) as the first neighbour, so the SPH smoothing length
+  ``h_i = dist[i, k - 1]`` is the distance to the k-th nearest particle *counting i itself*, i.e. the
+  radius of compact support of the kernel (GADGET convention: ``W(r, h) = 0`` for ``r >= h``).
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import NamedTuple
+
+import numpy as np
+
+from ._build import MAX_LEVEL, build_nodes, morton_keys, wrap_positions
+from ._walk import (
+    PRUNE_ABS,
+    ball_count_kernel,
+    ball_fill_kernel,
+    GROUP_MAX,
+    SUPER_MAX,
+    group_nodes,
+    knn_groups_kernel,
+    knn_points_kernel,
+    min_image,
+    node_hmax_kernel,
+    scatter_rows,
+)
+
+__all__ = [
+    "Tree",
+    "build_tree",
+    "knn",
+    "knn_points",
+    "neighbours_within",
+    "tree_node_hmax",
+    "min_image",
+]
+
+logger = logging.getLogger(__name__)
+
+
+class Tree(NamedTuple):
+    """Oct-sibling tree stored as plain arrays (so numba kernels can take the fields).
+
+    Nodes are numbered in depth-first pre-order: node 0 is the root, the first daughter of an internal
+    node ``i`` is ``i + 1`` (``node_first_child[i]``), and ``node_next[i]`` is the node to visit when
+    ``i`` is not opened (next sibling, or the parent's ``next`` for the last daughter, -1 at the end).
+    A full walk is therefore the stackless loop::
+
+        node = 0
+        while node != -1:
+            if open(node):
+                if node_first_child[node] >= 0: node = node_first_child[node]
+                else: process particles node_start..node_start+node_count; node = node_next[node]
+            else:
+                node = node_next[node]
+
+    Daughters of a node are the non-empty ``2**ndim`` sub-cells of its cubic cell, each *compressed* to
+    the smallest Morton cell still holding all of its particles (chains of single daughters are
+    collapsed), so a daughter's ``node_half`` may be less than half its parent's.  Only the root may have
+    a single daughter.  A leaf holds at most ``leaf_size`` particles, except at the maximum depth
+    (``MAX_LEVEL[ndim]`` bits per axis: exact or near duplicates), where it holds them all.
+
+    Fields
+    ------
+    ndim : int
+        1, 2 or 3; a node has up to ``2**ndim`` daughters.
+    periodic : bool
+    box : (3,) float64
+        Periodic length per axis (only used if ``periodic``; unused axes are 0).
+    order : (N,) int64
+        ``order[k]`` = original index of the k-th particle in tree (Morton) order.
+    pos : (N, 3) float64
+        Positions in tree order (wrapped into ``[0, L)`` if periodic).
+    node_center : (M, 3) float64
+        Geometric centre of the cubic cell (0 on unused axes).
+    node_half : (M,) float64
+        Half side length of the cubic cell.
+    node_first_child : (M,) int64
+        First daughter, -1 for a leaf.
+    node_next : (M,) int64
+        Node visited when this one is not opened; -1 ends the walk.
+    node_start, node_count : (M,) int64
+        Contiguous range of the node's particles in tree order.
+    node_parent : (M,) int64
+        -1 for the root.
+    leaf_size : int
+    node_level : (M,) int64
+        Depth of the node's cell: ``node_half = root_half / 2**node_level``.
+    node_bmin, node_bmax : (M, 3) float64
+        Tight axis-aligned bounding box of the node's particles (used to prune the walks).
+    particle_leaf : (N,) int64
+        Leaf holding the particle at tree position k.
+    """
+
+    ndim: int
+    periodic: bool
+    box: np.ndarray
+    order: np.ndarray
+    pos: np.ndarray
+    node_center: np.ndarray
+    node_half: np.ndarray
+    node_first_child: np.ndarray
+    node_next: np.ndarray
+    node_start: np.ndarray
+    node_count: np.ndarray
+    node_parent: np.ndarray
+    leaf_size: int
+    node_level: np.ndarray
+    node_bmin: np.ndarray
+    node_bmax: np.ndarray
+    particle_leaf: np.ndarray
+
+
+def _as_box(box, ndim: int) -> np.ndarray:
+    b = np.zeros(3)
+    arr = np.asarray(box, dtype=np.float64)
+    if arr.ndim == 0:
+        b[:ndim] = float(arr)
+    else:
+        arr = arr.reshape(-1)
+        if arr.shape[0] < ndim:
+            raise ValueError(f"box needs at least {ndim} components, got {arr.shape[0]}")
+        b[:ndim] = arr[:ndim]
+    return b
+
+
+def build_tree(
+    pos: np.ndarray,
+    *,
+    ndim: int = 3,
+    box=None,
+    periodic: bool = False,
+    leaf_size: int = 8,
+) -> Tree:
+    """Build the oct-sibling tree of a particle set.
+
+    Particles are sorted along a Morton (Z-order) curve over the ``ndim`` used axes and the sorted
+    array is cut into nested cubic cells (O(N log N), numba).  The root (node 0) is a cube covering all
+    particles: the bounding cube of the particles, or ``[0, max L)`` per used axis if periodic.
+
+    Parameters
+    ----------
+    pos : (N, 3) float64
+        Positions (unused components zero in 1D / 2D).
+    ndim : {1, 2, 3}
+        Number of used axes.
+    box : float or (3,) array, optional
+        Periodic lengths; required if ``periodic``.  Only the first ``ndim`` components are used.
+    periodic : bool
+        Wrap positions into ``[0, L)`` and use minimum-image distances.
+    leaf_size : int
+        Maximum particles per leaf (except at the maximum depth, see :class:`Tree`).
+
+    Returns
+    -------
+    Tree
+    """
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    if pos.ndim != 2 or pos.shape[1] != 3:
+        raise ValueError(f"pos must have shape (N, 3), got {pos.shape}")
+    if ndim not in (1, 2, 3):
+        raise ValueError(f"ndim must be 1, 2 or 3, got {ndim}")
+    if leaf_size < 1:
+        raise ValueError("leaf_size must be >= 1")
+    n = pos.shape[0]
+    if n == 0:
+        raise ValueError("cannot build a tree of zero particles")
+    if not np.all(np.isfinite(pos)):
+        raise ValueError("positions must be finite")
+    max_level = MAX_LEVEL[ndim]
+    origin = np.zeros(3)
+    if periodic:
+        if box is None:
+            raise ValueError("periodic=True needs box")
+        boxk = _as_box(box, ndim)
+        if np.any(boxk[:ndim] <= 0.0):
+            raise ValueError("periodic box lengths must be > 0")
+        pos_w = wrap_positions(pos, boxk, ndim)
+        root_half = 0.5 * float(np.max(boxk[:ndim]))
+    else:
+        boxk = np.zeros(3) if box is None else _as_box(box, ndim)
+        pos_w = pos
+        lo = pos[:, :ndim].min(axis=0)
+        hi = pos[:, :ndim].max(axis=0)
+        side = float(np.max(hi - lo))
+        scale = float(np.max(np.abs(pos[:, :ndim])))
+        if side <= 0.0:
+            side = max(scale, 1.0)
+        side *= 1.0 + 1e-9
+        origin[:ndim] = lo
+        root_half = 0.5 * side
+    keys, icoord = morton_keys(pos_w, ndim, origin, root_half, max_level)
+    order = np.argsort(keys, kind="stable").astype(np.int64)
+    keys_s = keys[order]
+    icoord_s = icoord[order]
+    pos_s = np.ascontiguousarray(pos_w[order])
+    (center, half, first_child, nxt, start, count, parent, level, bmin, bmax, pleaf) = build_nodes(
+        keys_s, icoord_s, pos_s, ndim, origin, root_half, max_level, int(leaf_size)
+    )
+    logger.debug("built tree: %d particles, %d nodes, ndim=%d", n, center.shape[0], ndim)
+    return Tree(
+        ndim=int(ndim),
+        periodic=bool(periodic),
+        box=boxk,
+        order=order,
+        pos=pos_s,
+        node_center=center,
+        node_half=half,
+        node_first_child=first_child,
+        node_next=nxt,
+        node_start=start,
+        node_count=count,
+        node_parent=parent,
+        leaf_size=int(leaf_size),
+        node_level=level,
+        node_bmin=bmin,
+        node_bmax=bmax,
+        particle_leaf=pleaf,
+    )
+
+
+def _abs_slack(tree: Tree, extra_scale: float = 0.0) -> float:
+    """Absolute slack on squared pruning radii: PRUNE_ABS * (coordinate scale)^2."""
+    s = float(np.max(np.abs(tree.node_bmin[0]))) + float(np.max(np.abs(tree.node_bmax[0])))
+    if tree.periodic:
+        s += float(np.max(tree.box))
+    s = max(s, extra_scale)
+    return PRUNE_ABS * s * s
+
+
+def _node_boxes(tree: Tree):
+    """Centre and half extent of the nodes' bounding boxes."""
+    bc = 0.5 * (tree.node_bmin + tree.node_bmax)
+    be = 0.5 * (tree.node_bmax - tree.node_bmin)
+    return bc, be
+
+
+def _axis_periods(tree: Tree) -> np.ndarray:
+    """Period of every axis for the branch-free minimum image: L if periodic, else inf."""
+    lw = np.full(3, np.inf)
+    if tree.periodic:
+        lw[: tree.ndim] = tree.box[: tree.ndim]
+    return lw
+
+
+def _inverse_order(tree: Tree) -> np.ndarray:
+    inv = np.empty_like(tree.order)
+    inv[tree.order] = np.arange(tree.order.shape[0], dtype=np.int64)
+    return inv
+
+
+def _tree_targets(tree: Tree, targets):
+    """Tree positions of the targets, sorted for locality, and the output row of each."""
+    n = tree.order.shape[0]
+    inv = _inverse_order(tree)
+    if targets is None:
+        tgt = np.arange(n, dtype=np.int64)
+        rows = tree.order.copy()
+    else:
+        targets = np.asarray(targets, dtype=np.int64).reshape(-1)
+        if targets.size and (targets.min() < 0 or targets.max() >= n):
+            raise IndexError("targets out of range")
+        tp = inv[targets]
+        srt = np.argsort(tp, kind="stable")
+        tgt = np.ascontiguousarray(tp[srt])
+        rows = srt.astype(np.int64)
+    return tgt, rows, inv
+
+
+def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
+    """Exact k nearest neighbours of tree particles, counting the particle itself.
+
+    The search is direct (no trial radius, no predict-correct iteration, paper Sect. 3.3): the
+    candidate set is seeded with the particles of the smallest node that contains the target and holds
+    at least ``k`` particles (giving an upper bound on the k-th distance), then one stackless walk from
+    the root with the shrinking radius visits every other node whose bounding box is closer than the
+    current k-th distance.  Candidates live in a bounded max-heap of size k - 1.
+
+    Parameters
+    ----------
+    tree : Tree
+    k : int
+        Number of neighbours *including the particle itself*.
+    targets : (n,) int array, optional
+        Original indices of the query particles (default: all, in original order).
+
+    Returns
+    -------
+    dist : (n, k) float64
+        Ascending (minimum-image if periodic) distances; ``dist[:, 0] == 0``.  The SPH smoothing
+        length is ``h_i = dist[i, k - 1]``: the distance to the k-th nearest particle counting i itself,
+        i.e. the kernel's radius of compact support (GADGET convention, ``W = 0`` for ``r >= h``).
+    idx : (n, k) int64
+        Original indices; ``idx[:, 0]`` is the target itself (even with exact duplicates).  Among
+        particles at exactly the same distance as the k-th one, which are returned is unspecified.
+
+    Raises
+    ------
+    ValueError
+        If ``k < 1`` or ``k > N``.
+    """
+    n = tree.order.shape[0]
+    k = int(k)
+    if k < 1 or k > n:
+        raise ValueError(f"k must be in [1, N={n}], got {k}")
+    tgt, rows, _ = _tree_targets(tree, targets)
+    nt = tgt.shape[0]
+    dist = np.empty((nt, k))
+    idx = np.empty((nt, k), dtype=np.int64)
+    if nt == 0:
+        return dist, idx
+    if k == 1:
+        dist[:, 0] = 0.0
+        idx[rows, 0] = tree.order[tgt]
+        return dist, idx
+    # groups (targets sharing a filtered candidate list) nested in super-groups (one walk each)
+    gnode_t = group_nodes(tgt, tree.particle_leaf, tree.node_parent, tree.node_count, GROUP_MAX)
+    snode_t = group_nodes(tgt, tree.particle_leaf, tree.node_parent, tree.node_count, SUPER_MAX)
+    gbrk = np.flatnonzero(gnode_t[1:] != gnode_t[:-1]) + 1
+    gstart = np.concatenate(([0], gbrk, [nt])).astype(np.int64)
+    gnode = np.ascontiguousarray(gnode_t[gstart[:-1]])
+    sbrk = np.flatnonzero(snode_t[1:] != snode_t[:-1]) + 1
+    # every super-group boundary is a group boundary (a group node lies inside its super node)
+    sstart = np.searchsorted(gstart, np.concatenate(([0], sbrk, [nt]))).astype(np.int64)
+    max_groups = int(np.max(np.diff(sstart)))
+    # results are written in tree order (sequential, cache friendly) and then scattered to rows
+    buf_d = np.empty((nt, k))
+    buf_i = np.empty((nt, k), dtype=np.int64)
+    knn_groups_kernel(
+        sstart, gstart, gnode, tgt, k, tree.pos, *_node_boxes(tree), tree.node_first_child,
+        tree.node_next, tree.node_start, tree.node_count, tree.node_parent, tree.order,
+        _axis_periods(tree), _abs_slack(tree), buf_d, buf_i, np.arange(nt, dtype=np.int64),
+        max_groups, tree.ndim,
+    )
+    scatter_rows(buf_d, buf_i, rows, dist, idx)
+    return dist, idx
+
+
+def knn_points(tree: Tree, points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Exact k nearest tree particles of arbitrary query points (nothing excluded).
+
+    Parameters
+    ----------
+    tree : Tree
+    points : (N_q, 3) float64
+        Query positions (unused components zero in 1D / 2D; wrapped into the box if periodic).
+    k : int
+        Number of neighbours, ``1 <= k <= N``.
+
+    Returns
+    -------
+    dist : (N_q, k) float64
+        Ascending distances (minimum image if periodic).
+    idx : (N_q, k) int64
+        Original particle indices.
+    """
+    n = tree.order.shape[0]
+    k = int(k)
+    if k < 1 or k > n:
+        raise ValueError(f"k must be in [1, N={n}], got {k}")
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (N_q, 3), got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError("points must be finite")
+    pts = pts.copy()
+    pts[:, tree.ndim:] = 0.0
+    if tree.periodic:
+        pts = wrap_positions(pts, tree.box, tree.ndim)
+    nq = pts.shape[0]
+    dist = np.empty((nq, k))
+    idx = np.empty((nq, k), dtype=np.int64)
+    if nq == 0:
+        return dist, idx
+    extra = 2.0 * float(np.max(np.abs(pts))) if nq else 0.0
+    knn_points_kernel(
+        pts, k, tree.pos, *_node_boxes(tree), tree.node_first_child, tree.node_next,
+        tree.node_start, tree.node_count, tree.node_parent, tree.order, _axis_periods(tree),
+        _abs_slack(tree, extra), dist, idx, tree.ndim,
+    )
+    return dist, idx
+
+
+def tree_node_hmax(tree: Tree, h: np.ndarray) -> np.ndarray:
+    """Maximum of a per-particle radius over each node's particles.
+
+    Parameters
+    ----------
+    tree : Tree
+    h : (N,) float64
+        Per-particle value in ORIGINAL order (e.g. the support radius).
+
+    Returns
+    -------
+    (M,) float64
+        ``max(h_j)`` over the particles of every node (0 if all h are <= 0).
+    """
+    h = np.asarray(h, dtype=np.float64).reshape(-1)
+    if h.shape[0] != tree.order.shape[0]:
+        raise ValueError("h must have one entry per particle")
+    h_tree = np.ascontiguousarray(h[tree.order])
+    return node_hmax_kernel(h_tree, tree.node_first_child, tree.node_start, tree.node_count,
+                            tree.node_parent)
+
+
+def neighbours_within(
+    tree: Tree, h: np.ndarray, targets=None, symmetric: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """All particles within the support radius of each target, as a CSR list.
+
+    Parameters
+    ----------
+    tree : Tree
+    h : (N,) float64
+        Support radius of every particle (original order); in SPH the smoothing length
+        (``W(r, h) = 0`` for ``r >= h``).
+    targets : (n,) int array, optional
+        Original indices of the targets (default: all particles, original order).
+    symmetric : bool
+        True: all j with ``r_ij < max(h_i, h_j)`` (gather + scatter, what a symmetric SPH force loop
+        needs); nodes are pruned with the per-node maximum h (:func:`tree_node_hmax`).
+        False: all j with ``r_ij < h_i`` (gather only).
+
+    Returns
+    -------
+    offsets : (n + 1,) int64
+    indices : (offsets[-1],) int64
+        Neighbours of the t-th target are ``indices[offsets[t]:offsets[t + 1]]``: original indices,
+        sorted ascending, always including the target itself.  Distances are minimum-image if
+        periodic.
+    """
+    h = np.asarray(h, dtype=np.float64).reshape(-1)
+    n = tree.order.shape[0]
+    if h.shape[0] != n:
+        raise ValueError("h must have one entry per particle")
+    tgt, rows, _ = _tree_targets(tree, targets)
+    nt = tgt.shape[0]
+    h_tree = np.ascontiguousarray(h[tree.order])
+    if symmetric:
+        hmax = node_hmax_kernel(h_tree, tree.node_first_child, tree.node_start, tree.node_count,
+                                tree.node_parent)
+    else:
+        hmax = np.zeros(tree.node_first_child.shape[0])
+    abs2 = _abs_slack(tree)
+    counts = np.zeros(nt, dtype=np.int64)
+    args = (
+        tree.pos, *_node_boxes(tree), tree.node_first_child, tree.node_next, tree.node_start,
+        tree.node_count, tree.order, _axis_periods(tree), abs2, rows,
+    )
+    if nt:
+        ball_count_kernel(tgt, bool(symmetric), h_tree, hmax, *args, counts)
+    offsets = np.zeros(nt + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    indices = np.empty(int(offsets[-1]), dtype=np.int64)
+    if nt:
+        ball_fill_kernel(tgt, bool(symmetric), h_tree, hmax, *args, offsets, indices)
+    return offsets, indices

@@ -1,0 +1,278 @@
+"""Numba kernels that build the oct-sibling tree (binary/quad/oct tree for 1D/2D/3D).
+
+The build works on Morton keys (bit interleaving of integer coordinates over the ``ndim`` used axes):
+
+1. :func:`morton_keys` maps every particle into the root cube, quantises each used coordinate to
+   ``MAX_LEVEL[ndim]`` bits and interleaves the bits (axis 0 is the most significant bit of every
+   ``ndim``-bit digit).  The keys are sorted outside this module (``numpy.argsort``, O(N log N)).
+2. :func:`build_nodes` cuts the sorted key array into nodes with an explicit stack (no recursion).
+   A node is a contiguous range of the sorted particles that shares the first ``level`` digits of
+   the key, i.e. lies in one cubic cell of side ``2 * root_half / 2**level``.  A node with more than
+   ``leaf_size`` particles is split by the next digit into at most ``2**ndim`` daughters, found by
+   binary search in the sorted keys.  Each daughter is then *compressed*: its level is the deepest one
+   whose cell still holds all of its particles (so every internal node other than the root has at
+   least two daughters, and the number of nodes is at most ``2 N``).  At ``MAX_LEVEL`` (identical or
+   nearly identical positions) a node is a leaf whatever its count.
+3. Nodes are numbered in depth-first pre-order: the first daughter of node ``i`` is ``i + 1`` and the
+   node visited when ``i`` is not opened (``node_next``) is ``i + size_of_subtree(i)``, which is the
+   next sibling, or the parent's ``next`` for a last daughter, or -1 at the end of the tree.
+4. Tight axis-aligned bounding boxes of the particles (``node_bmin``, ``node_bmax``) are accumulated
+   bottom-up (children have larger indices than their parents).
+
+Total cost O(N log N) (the sort) plus O(N * depth) for the build.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# Bits per used axis of the Morton key (= maximum tree depth); ndim * bits <= 63 so keys fit int64.
+MAX_LEVEL = (0, 60, 31, 21)
+
+
+@njit(cache=True)
+def _spread3(x):
+    """Spread the lowest 21 bits of ``x`` so that bit b moves to bit 3b."""
+    x = x & 0x1FFFFF
+    x = (x | (x << 32)) & 0x1F00000000FFFF
+    x = (x | (x << 16)) & 0x1F0000FF0000FF
+    x = (x | (x << 8)) & 0x100F00F00F00F00F
+    x = (x | (x << 4)) & 0x10C30C30C30C30C3
+    x = (x | (x << 2)) & 0x1249249249249249
+    return x
+
+
+@njit(cache=True)
+def _spread2(x):
+    """Spread the lowest 31 bits of ``x`` so that bit b moves to bit 2b."""
+    x = x & 0xFFFFFFFF
+    x = (x | (x << 16)) & 0x0000FFFF0000FFFF
+    x = (x | (x << 8)) & 0x00FF00FF00FF00FF
+    x = (x | (x << 4)) & 0x0F0F0F0F0F0F0F0F
+    x = (x | (x << 2)) & 0x3333333333333333
+    x = (x | (x << 1)) & 0x5555555555555555
+    return x
+
+
+@njit(cache=True)
+def morton_keys(pos, ndim, origin, root_half, max_level):
+    """Integer coordinates and Morton keys of particles inside the root cube.
+
+    Parameters
+    ----------
+    pos : (N, 3) float64
+        Positions (already wrapped into the box for periodic runs).
+    ndim : int
+        Number of used axes (1, 2, 3).
+    origin : (3,) float64
+        Lower corner of the root cube.
+    root_half : float
+        Half side of the root cube.
+    max_level : int
+        Bits per axis; integer coordinates are ``floor((x - origin) / (2 root_half) * 2**max_level)``
+        clipped to ``[0, 2**max_level - 1]``.
+
+    Returns
+    -------
+    keys : (N,) int64
+    icoord : (N, 3) int64
+        Integer coordinates (0 on unused axes).
+    """
+    n = pos.shape[0]
+    keys = np.empty(n, dtype=np.int64)
+    icoord = np.zeros((n, 3), dtype=np.int64)
+    nmax = np.int64(1) << max_level
+    scale = float(nmax) / (2.0 * root_half)
+    for i in range(n):
+        for a in range(ndim):
+            v = (pos[i, a] - origin[a]) * scale
+            iv = np.int64(0)
+            if v >= float(nmax):
+                iv = nmax - 1
+            elif v > 0.0:
+                iv = np.int64(v)
+                if iv >= nmax:
+                    iv = nmax - 1
+            icoord[i, a] = iv
+        if ndim == 3:
+            keys[i] = (
+                (_spread3(icoord[i, 0]) << 2) | (_spread3(icoord[i, 1]) << 1) | _spread3(icoord[i, 2])
+            )
+        elif ndim == 2:
+            keys[i] = (_spread2(icoord[i, 0]) << 1) | _spread2(icoord[i, 1])
+        else:
+            keys[i] = icoord[i, 0]
+    return keys, icoord
+
+
+@njit(cache=True)
+def _common_level(ka, kb, ndim, max_level):
+    """Number of leading ``ndim``-bit digits shared by keys ``ka`` and ``kb`` (capped at max_level)."""
+    x = ka ^ kb
+    if x == 0:
+        return max_level
+    # position of the highest set bit
+    b = 0
+    while x > 1:
+        x >>= 1
+        b += 1
+    total = ndim * max_level
+    lev = (total - 1 - b) // ndim
+    if lev > max_level:
+        lev = max_level
+    return lev
+
+
+@njit(cache=True)
+def build_nodes(keys, icoord, pos, ndim, origin, root_half, max_level, leaf_size):
+    """Build the pre-ordered, compressed tree from sorted Morton keys.
+
+    Parameters
+    ----------
+    keys : (N,) int64, sorted ascending
+    icoord : (N, 3) int64, integer coordinates in the same (sorted) order
+    pos : (N, 3) float64, positions in the same (sorted) order
+    ndim, origin, root_half, max_level : as in :func:`morton_keys`
+    leaf_size : int
+        Nodes with at most this many particles are leaves.
+
+    Returns
+    -------
+    center (M,3), half (M,), first_child (M,), next (M,), start (M,), count (M,), parent (M,),
+    level (M,), bmin (M,3), bmax (M,3), particle_leaf (N,)
+    """
+    n = keys.shape[0]
+    cap = 2 * n + 1
+    center = np.zeros((cap, 3))
+    half = np.zeros(cap)
+    first_child = np.full(cap, -1, dtype=np.int64)
+    start = np.zeros(cap, dtype=np.int64)
+    count = np.zeros(cap, dtype=np.int64)
+    parent = np.full(cap, -1, dtype=np.int64)
+    level = np.zeros(cap, dtype=np.int64)
+    particle_leaf = np.full(n, -1, dtype=np.int64)
+
+    nchild = 1 << ndim
+    total_bits = ndim * max_level
+    stack_cap = 16 + max_level * nchild
+    st_s = np.empty(stack_cap, dtype=np.int64)
+    st_e = np.empty(stack_cap, dtype=np.int64)
+    st_l = np.empty(stack_cap, dtype=np.int64)
+    st_p = np.empty(stack_cap, dtype=np.int64)
+    bounds = np.empty(nchild + 1, dtype=np.int64)
+    unit = 2.0 * root_half / float(np.int64(1) << max_level)
+
+    sp = 0
+    st_s[0] = 0
+    st_e[0] = n
+    st_l[0] = 0
+    st_p[0] = -1
+    sp = 1
+    m = 0
+    while sp > 0:
+        sp -= 1
+        s = st_s[sp]
+        e = st_e[sp]
+        lev = st_l[sp]
+        node = m
+        m += 1
+        start[node] = s
+        count[node] = e - s
+        parent[node] = st_p[sp]
+        level[node] = lev
+        sh = max_level - lev
+        cell = np.int64(1) << sh
+        for a in range(ndim):
+            corner = (icoord[s, a] >> sh) << sh
+            center[node, a] = origin[a] + (float(corner) + 0.5 * float(cell)) * unit
+        half[node] = root_half * (0.5**lev)
+        if e - s <= leaf_size or lev >= max_level:
+            for j in range(s, e):
+                particle_leaf[j] = node
+            continue
+        # split by digit lev + 1
+        shift = total_bits - ndim * (lev + 1)
+        prefix = (keys[s] >> (shift + ndim)) << (shift + ndim)
+        bounds[0] = s
+        sub = keys[s:e]
+        for v in range(1, nchild):
+            thr = prefix | (np.int64(v) << shift)
+            bounds[v] = s + np.searchsorted(sub, thr)
+        bounds[nchild] = e
+        first_child[node] = node + 1
+        # push non-empty daughters in reverse so the first one is popped next (gets index node + 1)
+        for v in range(nchild - 1, -1, -1):
+            a0 = bounds[v]
+            a1 = bounds[v + 1]
+            if a1 > a0:
+                cl = _common_level(keys[a0], keys[a1 - 1], ndim, max_level)
+                if cl < lev + 1:  # cannot happen for sorted keys; defensive
+                    cl = lev + 1
+                st_s[sp] = a0
+                st_e[sp] = a1
+                st_l[sp] = cl
+                st_p[sp] = node
+                sp += 1
+
+    # subtree sizes -> node_next (pre-order: children have larger indices than parents)
+    size = np.ones(m, dtype=np.int64)
+    for node in range(m - 1, 0, -1):
+        size[parent[node]] += size[node]
+    nxt = np.empty(m, dtype=np.int64)
+    for node in range(m):
+        j = node + size[node]
+        nxt[node] = j if j < m else -1
+
+    # tight bounding boxes, bottom-up
+    bmin = np.full((m, 3), np.inf)
+    bmax = np.full((m, 3), -np.inf)
+    for node in range(m - 1, -1, -1):
+        if first_child[node] < 0:
+            for j in range(start[node], start[node] + count[node]):
+                for a in range(3):
+                    x = pos[j, a]
+                    if x < bmin[node, a]:
+                        bmin[node, a] = x
+                    if x > bmax[node, a]:
+                        bmax[node, a] = x
+        p = parent[node]
+        if p >= 0:
+            for a in range(3):
+                if bmin[node, a] < bmin[p, a]:
+                    bmin[p, a] = bmin[node, a]
+                if bmax[node, a] > bmax[p, a]:
+                    bmax[p, a] = bmax[node, a]
+
+    return (
+        center[:m].copy(),
+        half[:m].copy(),
+        first_child[:m].copy(),
+        nxt,
+        start[:m].copy(),
+        count[:m].copy(),
+        parent[:m].copy(),
+        level[:m].copy(),
+        bmin,
+        bmax,
+        particle_leaf,
+    )
+
+
+@njit(cache=True)
+def wrap_positions(pos, box, ndim):
+    """Copy of ``pos`` with the used axes wrapped into ``[0, box[a])`` (result never equals box[a])."""
+    n = pos.shape[0]
+    out = pos.copy()
+    for i in range(n):
+        for a in range(ndim):
+            L = box[a]
+            x = out[i, a]
+            if x < 0.0 or x >= L:
+                x = x - L * np.floor(x / L)
+                if x >= L:  # round-off for tiny negative x
+                    x = 0.0
+                if x < 0.0:
+                    x = 0.0
+                out[i, a] = x
+    return out
