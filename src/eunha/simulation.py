@@ -35,7 +35,8 @@ from .config import Parameters, dump_parameters, flatten_parameters
 from .hydro.solver import SCHEMES
 from .ics import make_initial_conditions
 from .integrator import drift_positions, kick, predict, wrap_periodic
-from .io.snapshot import SnapshotDataset, write_snapshot
+from .io.snapshot import write_snapshot
+from .io.snapshot_fields import gas_datasets
 from .particles import PART_TYPE, ParticleSet
 from .timestep.timeline import Timeline
 
@@ -195,33 +196,11 @@ class Simulation:
         return ekin, eint
 
     # -- output ---------------------------------------------------------------------------------------
-    def _gas_datasets(self, pos, vel, entropy, rho, h) -> dict[str, SnapshotDataset]:
-        gas = self.gas
-        g = self.params.Hydro.gamma
-        pressure = entropy * rho**g
-        u = entropy * rho ** (g - 1.0) / (g - 1.0)
-        L, V, M, RHO = (1, 0, 0, 0), (1, 0, -1, 0), (0, 1, 0, 0), (-3, 1, 0, 0)
-        return {
-            "Coordinates": SnapshotDataset(pos, L, 1.0, "Co-moving positions of the particles"),
-            "Velocities": SnapshotDataset(vel, V, 0.0, "Velocities of the particles at the snapshot time"),
-            "Masses": SnapshotDataset(gas.mass.copy(), M, 0.0, "Masses of the particles"),
-            "ParticleIDs": SnapshotDataset(gas.ids.copy(), (0, 0, 0, 0), 0.0, "Unique IDs of the particles"),
-            "SmoothingLength": SnapshotDataset(
-                h, L, 1.0,
-                "Kernel support radius: distance to the N_ngb-th nearest gas particle (self included)",
-                {"Kernel support": "h", "Kernel": "cubic spline (Monaghan 1992), W(r >= h) = 0"},
-            ),
-            "Density": SnapshotDataset(rho, RHO, -3.0, "SPH density at the snapshot time"),
-            "InternalEnergy": SnapshotDataset(u, (2, 0, -2, 0), -2.0, "Specific internal energy u = A rho^(gamma-1)/(gamma-1)"),
-            "Pressure": SnapshotDataset(pressure, (-1, 1, -2, 0), -3.0 * g, "Pressure P = A rho^gamma"),
-            "Entropy": SnapshotDataset(entropy, (3 * g - 1, 1 - g, -2, 0), 0.0, "Entropic function A = P / rho^gamma"),
-        }
-
     def _write_snapshot(self, t: float, pos, vel, entropy, rho, h) -> Path:
         t0 = _time.perf_counter()
         name = f"{self.params.Output.basename}_{self.snapshot_count:04d}.hdf5"
         path = self.output_dir / name
-        groups = {PART_TYPE["gas"]: self._gas_datasets(pos, vel, entropy, rho, h)}
+        groups = {PART_TYPE["gas"]: gas_datasets(self.gas, pos, vel, entropy, rho, h, self.params.Hydro.gamma)}
         write_snapshot(
             path, groups, time=t, box=self.box if self.periodic else np.asarray(self.params.Run.box_vector()),
             dimension=self.ndim, unit_system=self.params.Units.model_dump(),

@@ -138,3 +138,13 @@ def test_cli_check_prints_resolved(tmp_path):
 def test_cli_template():
     res = run_cli("params", "--template")
     assert res.returncode == 0 and "Hydro:" in res.stdout and "n_ngb" in res.stdout
+
+
+def test_readme_template_is_current():
+    """The README's parameter reference is the generated template (so it cannot go stale)."""
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    block = readme.split("<!-- template:begin -->")[1].split("<!-- template:end -->")[0]
+    block = block.strip().removeprefix("```yaml").removesuffix("```").strip()
+    assert block == parameters_template().strip()
