@@ -32,7 +32,7 @@ def gas_datasets(gas: ParticleSet, pos, vel, entropy, rho, h, gamma: float) -> d
         ),
         "Density": SnapshotDataset(rho, _RHO, -3.0, "SPH density at the snapshot time"),
         "InternalEnergy": SnapshotDataset(
-            u, (2, 0, -2, 0), -2.0, "Specific internal energy u = A rho^(gamma-1)/(gamma-1)"
+            u, (2, 0, -2, 0), -3.0 * (gamma - 1.0), "Specific internal energy u = A rho^(gamma-1)/(gamma-1)"
         ),
         "Pressure": SnapshotDataset(pressure, (-1, 1, -2, 0), -3.0 * gamma, "Pressure P = A rho^gamma"),
         "Entropy": SnapshotDataset(
