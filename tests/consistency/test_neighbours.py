@@ -1,0 +1,230 @@
+"""Exact neighbour searches on the oct-sibling tree against scipy's cKDTree and brute force."""
+
+import numba
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from eunha.tree import build_tree, knn, knn_points, neighbours_within
+
+# The k-th distance must agree with cKDTree to round-off: both compute sqrt(sum dx^2) in float64.
+DIST_RTOL = 1e-12
+# Two distances closer than this (relative) are treated as a tie at the k-th neighbour.
+TIE_RTOL = 1e-12
+
+SEED = 20240611
+
+
+def _particles(kind, n, ndim, rng, box):
+    """Uniform random, clustered (Plummer blobs) or regular-lattice particle sets in [0, box)."""
+    pos = np.zeros((n, 3))
+    if kind == "uniform":
+        pos[:, :ndim] = rng.random((n, ndim)) * box
+    elif kind == "clustered":
+        nb = 3
+        centres = rng.random((nb, ndim)) * box
+        which = rng.integers(0, nb, n)
+        # Plummer radii (truncated) in random directions
+        a = 0.03 * box
+        u = rng.uniform(0.0, 0.95, n)
+        r = a / np.sqrt(u ** (-2.0 / 3.0) - 1.0)
+        v = rng.standard_normal((n, ndim))
+        v /= np.linalg.norm(v, axis=1)[:, None]
+        pos[:, :ndim] = centres[which] + r[:, None] * v
+    elif kind == "lattice":
+        side = int(round(n ** (1.0 / ndim)))
+        g = (np.arange(side) + 0.5) * (box / side)
+        grids = np.meshgrid(*([g] * ndim), indexing="ij")
+        lat = np.stack([q.ravel() for q in grids], axis=1)
+        pos = np.zeros((lat.shape[0], 3))
+        pos[:, :ndim] = lat
+    else:
+        raise ValueError(kind)
+    return pos
+
+
+def _wrap(pos, ndim, box):
+    out = pos[:, :ndim].copy()
+    out = np.mod(out, box)
+    out[out >= box] = 0.0
+    return out
+
+
+def _reference_knn(pos, ndim, box, periodic, k, queries=None):
+    data = _wrap(pos, ndim, box) if periodic else pos[:, :ndim]
+    kd = cKDTree(data, boxsize=box if periodic else None)
+    q = data if queries is None else (_wrap(queries, ndim, box) if periodic else queries[:, :ndim])
+    d, i = kd.query(q, k)
+    return d.reshape(len(q), k), i.reshape(len(q), k)
+
+
+def _check_knn(dist, idx, dref, iref, k):
+    """k-th distances equal; sets equal up to ties at the k-th distance."""
+    assert dist.shape == dref.shape and idx.shape == iref.shape
+    assert np.all(np.diff(dist, axis=1) >= 0.0)
+    np.testing.assert_allclose(dist[:, -1], dref[:, -1], rtol=DIST_RTOL, atol=1e-300)
+    np.testing.assert_allclose(dist, dref, rtol=DIST_RTOL, atol=1e-14)
+    rk = dref[:, -1:]
+    strict = dref < rk * (1.0 - TIE_RTOL)
+    for n in range(dist.shape[0]):
+        ours = idx[n]
+        assert len(set(ours.tolist())) == k, "duplicate neighbour"
+        closer_ref = set(iref[n][strict[n]].tolist())
+        closer_ours = set(ours[dist[n] < rk[n, 0] * (1.0 - TIE_RTOL)].tolist())
+        assert closer_ours == closer_ref
+        # the rest of ours are ties at the k-th distance
+        rest = dist[n][dist[n] >= rk[n, 0] * (1.0 - TIE_RTOL)]
+        np.testing.assert_allclose(rest, rk[n, 0], rtol=TIE_RTOL)
+
+
+KNN_CASES = [
+    (kind, ndim, periodic)
+    for kind in ("uniform", "clustered", "lattice")
+    for ndim in (1, 2, 3)
+    for periodic in (False, True)
+]
+
+
+@pytest.mark.parametrize("kind,ndim,periodic", KNN_CASES)
+def test_knn_against_ckdtree(kind, ndim, periodic):
+    rng = np.random.default_rng(SEED + 7 * ndim + periodic)
+    box = 3.0
+    n = {1: 729, 2: 1024, 3: 1000}[ndim]  # perfect powers for the lattices
+    pos = _particles(kind, n, ndim, rng, box)
+    n = pos.shape[0]
+    k = {1: 12, 2: 23, 3: 30}[ndim]  # inside a lattice shell: ties at the k-th distance
+    tree = build_tree(pos, ndim=ndim, box=box, periodic=periodic, leaf_size=8)
+    dist, idx = knn(tree, k)
+    dref, iref = _reference_knn(pos, ndim, box, periodic, k)
+    # the particle itself comes first at distance 0
+    assert np.all(idx[:, 0] == np.arange(n))
+    assert np.all(dist[:, 0] == 0.0)
+    _check_knn(dist, idx, dref, iref, k)
+    # a subset of targets, in scrambled order with a repeat
+    targets = rng.permutation(n)[:50]
+    targets[-1] = targets[0]
+    d2, i2 = knn(tree, k, targets)
+    np.testing.assert_array_equal(d2, dist[targets])
+    np.testing.assert_array_equal(i2, idx[targets])
+
+
+def test_lattice_has_ties():
+    """Guard that the lattice cases above really exercise ties at the k-th distance."""
+    box, n, k = 3.0, 1000, 30
+    pos = _particles("lattice", n, 3, np.random.default_rng(0), box)
+    tree = build_tree(pos, box=box, periodic=True)
+    dist, _ = knn(tree, k)
+    d_all, _ = _reference_knn(pos, 3, box, True, k + 10)
+    # in a simple cubic lattice the 28th..33rd neighbours sit at 2 spacings: a 6-fold tie
+    assert np.all(np.isclose(d_all[:, k - 1], d_all[:, k], rtol=1e-12))
+    np.testing.assert_allclose(dist[:, -1], 2 * box / 10, rtol=DIST_RTOL)
+
+
+@pytest.mark.parametrize("ndim,periodic", [(1, True), (2, False), (3, True), (3, False)])
+def test_knn_points(ndim, periodic):
+    rng = np.random.default_rng(SEED + 3)
+    box = 2.0
+    pos = _particles("clustered", 1200, ndim, rng, box)
+    tree = build_tree(pos, ndim=ndim, box=box, periodic=periodic)
+    q = np.zeros((300, 3))
+    q[:, :ndim] = rng.uniform(-0.5, box + 0.5, (300, ndim))  # some outside the box / the particles
+    q[:20] = pos[:20]  # queries at particle positions: nothing excluded
+    k = 17
+    dist, idx = knn_points(tree, q, k)
+    dref, iref = _reference_knn(pos, ndim, box, periodic, k, queries=q)
+    _check_knn(dist, idx, dref, iref, k)
+    assert np.all(dist[:20, 0] == 0.0)
+
+
+def test_knn_degenerate():
+    rng = np.random.default_rng(SEED)
+    # N = 1
+    t = build_tree(np.array([[0.1, 0.2, 0.3]]))
+    d, i = knn(t, 1)
+    assert d.tolist() == [[0.0]] and i.tolist() == [[0]]
+    with pytest.raises(ValueError):
+        knn(t, 2)
+    # exact duplicates: many particles at one position, the target itself still comes first
+    pos = rng.random((300, 3))
+    pos[:40] = pos[0]
+    t = build_tree(pos, leaf_size=4)
+    d, i = knn(t, 16)
+    assert np.all(i[:, 0] == np.arange(300))
+    assert np.all(d[:40] == 0.0)
+    assert np.all(np.isin(i[:40], np.arange(40)))
+    dref, iref = _reference_knn(pos, 3, 1.0, False, 16)
+    _check_knn(d[40:], i[40:], dref[40:], iref[40:], 16)
+    # all particles in a tiny region far from the origin
+    pos = 1e3 + 1e-7 * rng.random((400, 3))
+    t = build_tree(pos)
+    d, i = knn(t, 10)
+    # reference on shifted copies (the shift is exact, so are the differences)
+    dref, iref = _reference_knn(pos - 1e3, 3, 1.0, False, 10)
+    _check_knn(d, i, dref, iref, 10)
+    # k = N: everything
+    pos = rng.random((20, 3))
+    t = build_tree(pos, periodic=True, box=1.0)
+    d, i = knn(t, 20)
+    assert np.all(np.sort(i, axis=1) == np.arange(20))
+
+
+def _brute_within(pos, ndim, box, periodic, h, symmetric):
+    d = pos[:, None, :ndim] - pos[None, :, :ndim]
+    if periodic:
+        d = np.where(d > 0.5 * box, d - box, np.where(d < -0.5 * box, d + box, d))
+    r = np.sqrt((d**2).sum(-1))
+    hh = np.maximum(h[:, None], h[None, :]) if symmetric else h[:, None]
+    return (r < hh) | np.eye(len(h), dtype=bool)
+
+
+@pytest.mark.parametrize("ndim", [1, 2, 3])
+@pytest.mark.parametrize("periodic", [False, True])
+def test_neighbours_within_brute_force(ndim, periodic):
+    rng = np.random.default_rng(SEED + ndim)
+    box = 1.0
+    n = 600
+    pos = _particles("clustered", n, ndim, rng, box)
+    tree = build_tree(pos, ndim=ndim, box=box, periodic=periodic)
+    # wrapped positions as the tree sees them (what the distances are computed from)
+    pw = np.empty_like(tree.pos)
+    pw[tree.order] = tree.pos
+    # smoothing lengths from the exact kNN, scattered by a factor 2 so gather != scatter
+    dist, _ = knn(tree, 8 * ndim)
+    h = dist[:, -1] * rng.uniform(0.5, 2.0, n)
+    targets = rng.permutation(n)[:200]
+    for symmetric in (True, False):
+        ref = _brute_within(pw, ndim, box, periodic, h, symmetric)
+        off, ind = neighbours_within(tree, h, symmetric=symmetric)
+        assert off.dtype == np.int64 and ind.dtype == np.int64 and off.shape == (n + 1,)
+        for t in range(n):
+            np.testing.assert_array_equal(ind[off[t]:off[t + 1]], np.flatnonzero(ref[t]))
+        off2, ind2 = neighbours_within(tree, h, targets=targets, symmetric=symmetric)
+        for q, t in enumerate(targets):
+            np.testing.assert_array_equal(ind2[off2[q]:off2[q + 1]], np.flatnonzero(ref[t]))
+    # symmetric lists really are symmetric, and contain more than the gather ones
+    off, ind = neighbours_within(tree, h, symmetric=True)
+    offg, indg = neighbours_within(tree, h, symmetric=False)
+    assert off[-1] > offg[-1]
+    pairs = {(t, j) for t in range(n) for j in ind[off[t]:off[t + 1]]}
+    assert all((j, t) in pairs for (t, j) in pairs)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+def test_thread_count_invariance():
+    rng = np.random.default_rng(SEED + 99)
+    box = 1.0
+    pos = _particles("clustered", 3000, 3, rng, box)
+    old = numba.get_num_threads()
+    results = []
+    try:
+        for nthreads in (1, 2):
+            numba.set_num_threads(nthreads)
+            tree = build_tree(pos, box=box, periodic=True)
+            d, i = knn(tree, 32)
+            dp, ip = knn_points(tree, pos[:100] + 0.001, 20)
+            off, ind = neighbours_within(tree, d[:, -1], symmetric=True)
+            results.append((d, i, dp, ip, off, ind))
+    finally:
+        numba.set_num_threads(old)
+    for a, b in zip(results[0], results[1]):
+        np.testing.assert_array_equal(a, b)
