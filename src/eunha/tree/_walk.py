@@ -266,12 +266,13 @@ def _select(p, x, y, z, k, m, hi, rok2, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndi
     # sorts first even among exact duplicates
     ns = 0
     for j in range(m):
-        v = dd[j]
+        si[ns] = j
+        ns += np.int64(dd[j] <= top)
+    for a in range(ns):
+        j = si[a]
         q = cid[j]
-        v = -1.0 if q == p else v
-        sd[ns] = v
-        si[ns] = q
-        ns += np.int64(v <= top)
+        sd[a] = -1.0 if q == p else dd[j]
+        si[a] = q
     _bucket_sort(sd, si, ns, top, ndim, dd, bk)
     return ns, 0.0
 
@@ -310,9 +311,11 @@ def _group_box(tgt, t0, t1, pos, flag):
 
 
 @njit(cache=True)
-def _filter_box(gc0, gc1, gc2, ge0, ge1, ge2, thr, m, sx, sy, sz, sid, Lw, cx, cy, cz, cid):
-    """Copy the candidates (sx, sy, sz, sid)[:m] closer than sqrt(thr) to a box into (cx, ..)."""
-    n = 0
+def _filter_box(gc0, gc1, gc2, ge0, ge1, ge2, thr, m, sx, sy, sz, sid, Lw, cx, cy, cz, cid, tmp):
+    """Copy the candidates (sx, sy, sz, sid)[:m] closer than sqrt(thr) to a box into (cx, ..).
+
+    Two loops: squared gaps into ``tmp`` (vectorisable), then a branch-free compaction.
+    """
     for j in range(m):
         g0 = _mi_abs(sx[j] - gc0, Lw[0]) - ge0
         g1 = _mi_abs(sy[j] - gc1, Lw[1]) - ge1
@@ -320,11 +323,14 @@ def _filter_box(gc0, gc1, gc2, ge0, ge1, ge2, thr, m, sx, sy, sz, sid, Lw, cx, c
         g0 = g0 if g0 > 0.0 else 0.0
         g1 = g1 if g1 > 0.0 else 0.0
         g2 = g2 if g2 > 0.0 else 0.0
+        tmp[j] = g0 * g0 + g1 * g1 + g2 * g2
+    n = 0
+    for j in range(m):
         cx[n] = sx[j]
         cy[n] = sy[j]
         cz[n] = sz[j]
         cid[n] = sid[j]
-        n += np.int64(g0 * g0 + g1 * g1 + g2 * g2 <= thr)
+        n += np.int64(tmp[j] <= thr)
     return n
 
 
@@ -396,7 +402,7 @@ def _knn_super(s0, s1, gstart, gnode, tgt, k, pos, bc, be, first_child, nxt, sta
         gi = s0 + q
         rok2 = grok2[q]
         m = _filter_box(gbox[q, 0], gbox[q, 1], gbox[q, 2], gbox[q, 3], gbox[q, 4], gbox[q, 5],
-                        rok2 * (1.0 + PRUNE_REL) + abs2, ms, sx, sy, sz, sid, Lw, cx, cy, cz, cid)
+                        rok2 * (1.0 + PRUNE_REL) + abs2, ms, sx, sy, sz, sid, Lw, cx, cy, cz, cid, dd)
         for t in range(gstart[gi], gstart[gi + 1]):
             p = tgt[t]
             x = pos[p, 0]
@@ -423,7 +429,7 @@ def _knn_super(s0, s1, gstart, gnode, tgt, k, pos, bc, be, first_child, nxt, sta
                     # the group's filtered candidates were overwritten: filter again
                     m = _filter_box(gbox[q, 0], gbox[q, 1], gbox[q, 2], gbox[q, 3], gbox[q, 4],
                                     gbox[q, 5], rok2 * (1.0 + PRUNE_REL) + abs2, ms, sx, sy, sz,
-                                    sid, Lw, cx, cy, cz, cid)
+                                    sid, Lw, cx, cy, cz, cid, dd)
                     continue
             _write_row(out_row[t], p, k, sd, si, order, out_d, out_i)
     return 0
