@@ -72,10 +72,14 @@ def main() -> None:
     warm = build_tree(rng.random((2000, 3)), box=1.0, periodic=True)
     knn(warm, 8)
 
-    print(f"numba {numba.__version__}, max threads {numba.config.NUMBA_NUM_THREADS}; "
-          f"rates are queries/s/core (all particles as targets), best of {args.repeat}")
-    hdr = (f"{'set':>10} {'N':>7} {'k':>3} {'thr':>3} {'eunha q/s/core':>15} "
-           f"{'cKDTree q/s/core':>17} {'ratio':>6} {'max|dk|/rk':>10}")
+    print(
+        f"numba {numba.__version__}, max threads {numba.config.NUMBA_NUM_THREADS}; "
+        f"rates are queries/s/core (all particles as targets), best of {args.repeat}"
+    )
+    hdr = (
+        f"{'set':>10} {'N':>7} {'k':>3} {'thr':>3} {'eunha q/s/core':>15} "
+        f"{'cKDTree q/s/core':>17} {'ratio':>6} {'max|dk|/rk':>10}"
+    )
     print(hdr)
     print("-" * len(hdr))
     try:
@@ -85,29 +89,41 @@ def main() -> None:
                 pos = particle_set(kind, side, rng)
                 box = float(side)
                 numba.set_num_threads(min(max(args.threads), numba.config.NUMBA_NUM_THREADS))
-                tb = best_time(lambda: build_tree(pos, box=box, periodic=True), args.repeat)
+                tb = best_time(
+                    lambda p=pos, b=box: build_tree(p, box=b, periodic=True), args.repeat
+                )
                 tree = build_tree(pos, box=box, periodic=True)
                 tk0 = time.perf_counter()
                 kd = cKDTree(pos, boxsize=box)
                 tkd = time.perf_counter() - tk0
-                print(f"{kind:>10} {n:>7} build: eunha tree {tb * 1e3:.1f} ms "
-                      f"({max(args.threads)} thr), cKDTree {tkd * 1e3:.1f} ms")
+                print(
+                    f"{kind:>10} {n:>7} build: eunha tree {tb * 1e3:.1f} ms "
+                    f"({max(args.threads)} thr), cKDTree {tkd * 1e3:.1f} ms"
+                )
                 for k in args.k:
                     for nthr in args.threads:
                         if nthr > numba.config.NUMBA_NUM_THREADS:
                             continue
                         numba.set_num_threads(nthr)
                         res = {}
-                        te = best_time(lambda: res.__setitem__("e", knn(tree, k)), args.repeat)
-                        tc = best_time(lambda: res.__setitem__("c", kd.query(pos, k, workers=nthr)),
-                                       args.repeat)
+                        te = best_time(
+                            lambda r=res, t=tree, kk=k: r.__setitem__("e", knn(t, kk)), args.repeat
+                        )
+                        tc = best_time(
+                            lambda r=res, q=kd, p=pos, kk=k, w=nthr: r.__setitem__(
+                                "c", q.query(p, kk, workers=w)
+                            ),
+                            args.repeat,
+                        )
                         de = res["e"][0][:, -1]
                         dc = res["c"][0][:, -1]
                         err = float(np.max(np.abs(de - dc) / dc))
                         re_ = n / te / nthr
                         rc = n / tc / nthr
-                        print(f"{kind:>10} {n:>7} {k:>3} {nthr:>3} {re_:>15.4g} {rc:>17.4g} "
-                              f"{re_ / rc:>6.2f} {err:>10.1e}")
+                        print(
+                            f"{kind:>10} {n:>7} {k:>3} {nthr:>3} {re_:>15.4g} {rc:>17.4g} "
+                            f"{re_ / rc:>6.2f} {err:>10.1e}"
+                        )
     finally:
         numba.set_num_threads(old_threads)
 

@@ -32,7 +32,7 @@ def _particles(kind, n, ndim, rng, box):
         v /= np.linalg.norm(v, axis=1)[:, None]
         pos[:, :ndim] = centres[which] + r[:, None] * v
     elif kind == "lattice":
-        side = int(round(n ** (1.0 / ndim)))
+        side = round(n ** (1.0 / ndim))
         g = (np.arange(side) + 0.5) * (box / side)
         grids = np.meshgrid(*([g] * ndim), indexing="ij")
         lat = np.stack([q.ravel() for q in grids], axis=1)
@@ -197,15 +197,15 @@ def test_neighbours_within_brute_force(ndim, periodic):
         off, ind = neighbours_within(tree, h, symmetric=symmetric)
         assert off.dtype == np.int64 and ind.dtype == np.int64 and off.shape == (n + 1,)
         for t in range(n):
-            np.testing.assert_array_equal(ind[off[t]:off[t + 1]], np.flatnonzero(ref[t]))
+            np.testing.assert_array_equal(ind[off[t] : off[t + 1]], np.flatnonzero(ref[t]))
         off2, ind2 = neighbours_within(tree, h, targets=targets, symmetric=symmetric)
         for q, t in enumerate(targets):
-            np.testing.assert_array_equal(ind2[off2[q]:off2[q + 1]], np.flatnonzero(ref[t]))
+            np.testing.assert_array_equal(ind2[off2[q] : off2[q + 1]], np.flatnonzero(ref[t]))
     # symmetric lists really are symmetric, and contain more than the gather ones
     off, ind = neighbours_within(tree, h, symmetric=True)
-    offg, indg = neighbours_within(tree, h, symmetric=False)
+    offg, _ = neighbours_within(tree, h, symmetric=False)
     assert off[-1] > offg[-1]
-    pairs = {(t, j) for t in range(n) for j in ind[off[t]:off[t + 1]]}
+    pairs = {(t, j) for t in range(n) for j in ind[off[t] : off[t + 1]]}
     assert all((j, t) in pairs for (t, j) in pairs)
 
 

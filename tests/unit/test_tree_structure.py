@@ -1,5 +1,7 @@
 """Structural invariants of the oct-sibling tree (eunha.tree.build_tree)."""
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 
@@ -80,8 +82,8 @@ def test_structure(kind, ndim, periodic):
     leaves = np.flatnonzero(fc < 0)
     hits = np.zeros(n, dtype=int)
     for lf in leaves:
-        hits[start[lf]:start[lf] + count[lf]] += 1
-        assert np.all(tree.particle_leaf[start[lf]:start[lf] + count[lf]] == lf)
+        hits[start[lf] : start[lf] + count[lf]] += 1
+        assert np.all(tree.particle_leaf[start[lf] : start[lf] + count[lf]] == lf)
         if count[lf] > leaf_size:  # only allowed at the depth cap (duplicates)
             assert tree.node_level[lf] == MAX_LEVEL[ndim]
     assert np.all(hits == 1)
@@ -103,7 +105,7 @@ def test_structure(kind, ndim, periodic):
         assert len(kids) >= 2 or node == 0  # single-daughter chains are collapsed
         assert sum(count[q] for q in kids) == count[node]
         assert start[kids[0]] == start[node]
-        for a, b in zip(kids[:-1], kids[1:]):
+        for a, b in pairwise(kids):
             assert start[b] == start[a] + count[a]
         # last daughter continues where the parent would
         assert nxt[kids[-1]] == nxt[node]
@@ -118,12 +120,12 @@ def test_structure(kind, ndim, periodic):
 
     # every particle inside its leaf's cell and inside every ancestor's bounding box
     for lf in leaves:
-        p = tree.pos[start[lf]:start[lf] + count[lf], :ndim]
+        p = tree.pos[start[lf] : start[lf] + count[lf], :ndim]
         tol = CELL_TOL * box
         assert np.all(p >= tree.node_center[lf, :ndim] - tree.node_half[lf] - tol)
         assert np.all(p <= tree.node_center[lf, :ndim] + tree.node_half[lf] + tol)
     for node in range(m):
-        p = tree.pos[start[node]:start[node] + count[node]]
+        p = tree.pos[start[node] : start[node] + count[node]]
         np.testing.assert_array_equal(tree.node_bmin[node], p.min(axis=0))
         np.testing.assert_array_equal(tree.node_bmax[node], p.max(axis=0))
 
@@ -143,7 +145,7 @@ def test_node_hmax():
     h_tree = h[tree.order]
     for node in range(tree.node_half.shape[0]):
         s, c = tree.node_start[node], tree.node_count[node]
-        assert hmax[node] == h_tree[s:s + c].max()
+        assert hmax[node] == h_tree[s : s + c].max()
 
 
 def test_degenerate_builds():

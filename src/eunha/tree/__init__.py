@@ -25,11 +25,11 @@ import numpy as np
 
 from ._build import MAX_LEVEL, build_nodes, morton_keys, wrap_positions
 from ._walk import (
+    GROUP_MAX,
     PRUNE_ABS,
+    SUPER_MAX,
     ball_count_kernel,
     ball_fill_kernel,
-    GROUP_MAX,
-    SUPER_MAX,
     group_nodes,
     knn_groups_kernel,
     knn_points_kernel,
@@ -43,9 +43,9 @@ __all__ = [
     "build_tree",
     "knn",
     "knn_points",
+    "min_image",
     "neighbours_within",
     "tree_node_hmax",
-    "min_image",
 ]
 
 logger = logging.getLogger(__name__)
@@ -283,11 +283,25 @@ def _tree_targets(tree: Tree, targets):
 def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
     """Exact k nearest neighbours of tree particles, counting the particle itself.
 
-    The search is direct (no trial radius, no predict-correct iteration, paper Sect. 3.3): the
-    candidate set is seeded with the particles of the smallest node that contains the target and holds
-    at least ``k`` particles (giving an upper bound on the k-th distance), then one stackless walk from
-    the root with the shrinking radius visits every other node whose bounding box is closer than the
-    current k-th distance.  Candidates live in a bounded max-heap of size k - 1.
+    The search is a direct, exact search on the tree (no trial smoothing length and no
+    predict-correct iteration on h, paper Sect. 3.3).  Targets are processed in tree order, in
+    *groups* (the largest nodes with at most ``GROUP_MAX`` targets) nested in *super-groups* (at most
+    ``SUPER_MAX``):
+
+    1. seed: for each group, the k-th nearest distance from the centre of its box among the particles
+       of the smallest node holding >= k particles is an upper bound; the group radius ``R1`` is a
+       fixed fraction of it;
+    2. one stackless oct-sibling walk per super-group collects every particle in leaves whose
+       bounding box is within ``max R1`` of the super-group's box; each group keeps those within its
+       own ``R1`` of its own box;
+    3. per target, the k smallest candidate distances are selected exactly (threshold bisection on
+       the candidate distances, compaction, sort).  If fewer than k candidates lie within ``R1`` (a
+       few per cent of targets), the k-th candidate distance is a strict upper bound and the
+       selection is redone on a candidate set that is complete within that bound.
+
+    The result never depends on the seed radius (only the speed does): every reported set is the exact
+    set of the k nearest particles, up to the choice among ties at the k-th distance.  Cost
+    O(N log N); about 5x faster than ``scipy.spatial.cKDTree.query`` (benchmarks/neighbours.py).
 
     Parameters
     ----------
@@ -340,10 +354,26 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
     buf_d = np.empty((nt, k))
     buf_i = np.empty((nt, k), dtype=np.int64)
     knn_groups_kernel(
-        sstart, gstart, gnode, tgt, k, tree.pos, *_node_boxes(tree), tree.node_first_child,
-        tree.node_next, tree.node_start, tree.node_count, tree.node_parent, tree.order,
-        _axis_periods(tree), _abs_slack(tree), buf_d, buf_i, np.arange(nt, dtype=np.int64),
-        max_groups, tree.ndim,
+        sstart,
+        gstart,
+        gnode,
+        tgt,
+        k,
+        tree.pos,
+        *_node_boxes(tree),
+        tree.node_first_child,
+        tree.node_next,
+        tree.node_start,
+        tree.node_count,
+        tree.node_parent,
+        tree.order,
+        _axis_periods(tree),
+        _abs_slack(tree),
+        buf_d,
+        buf_i,
+        np.arange(nt, dtype=np.int64),
+        max_groups,
+        tree.ndim,
     )
     scatter_rows(buf_d, buf_i, rows, dist, idx)
     return dist, idx
@@ -377,7 +407,7 @@ def knn_points(tree: Tree, points: np.ndarray, k: int) -> tuple[np.ndarray, np.n
     if not np.all(np.isfinite(pts)):
         raise ValueError("points must be finite")
     pts = pts.copy()
-    pts[:, tree.ndim:] = 0.0
+    pts[:, tree.ndim :] = 0.0
     if tree.periodic:
         pts = wrap_positions(pts, tree.box, tree.ndim)
     nq = pts.shape[0]
@@ -387,9 +417,21 @@ def knn_points(tree: Tree, points: np.ndarray, k: int) -> tuple[np.ndarray, np.n
         return dist, idx
     extra = 2.0 * float(np.max(np.abs(pts))) if nq else 0.0
     knn_points_kernel(
-        pts, k, tree.pos, *_node_boxes(tree), tree.node_first_child, tree.node_next,
-        tree.node_start, tree.node_count, tree.node_parent, tree.order, _axis_periods(tree),
-        _abs_slack(tree, extra), dist, idx, tree.ndim,
+        pts,
+        k,
+        tree.pos,
+        *_node_boxes(tree),
+        tree.node_first_child,
+        tree.node_next,
+        tree.node_start,
+        tree.node_count,
+        tree.node_parent,
+        tree.order,
+        _axis_periods(tree),
+        _abs_slack(tree, extra),
+        dist,
+        idx,
+        tree.ndim,
     )
     return dist, idx
 
@@ -412,8 +454,9 @@ def tree_node_hmax(tree: Tree, h: np.ndarray) -> np.ndarray:
     if h.shape[0] != tree.order.shape[0]:
         raise ValueError("h must have one entry per particle")
     h_tree = np.ascontiguousarray(h[tree.order])
-    return node_hmax_kernel(h_tree, tree.node_first_child, tree.node_start, tree.node_count,
-                            tree.node_parent)
+    return node_hmax_kernel(
+        h_tree, tree.node_first_child, tree.node_start, tree.node_count, tree.node_parent
+    )
 
 
 def neighbours_within(
@@ -450,15 +493,24 @@ def neighbours_within(
     nt = tgt.shape[0]
     h_tree = np.ascontiguousarray(h[tree.order])
     if symmetric:
-        hmax = node_hmax_kernel(h_tree, tree.node_first_child, tree.node_start, tree.node_count,
-                                tree.node_parent)
+        hmax = node_hmax_kernel(
+            h_tree, tree.node_first_child, tree.node_start, tree.node_count, tree.node_parent
+        )
     else:
         hmax = np.zeros(tree.node_first_child.shape[0])
     abs2 = _abs_slack(tree)
     counts = np.zeros(nt, dtype=np.int64)
     args = (
-        tree.pos, *_node_boxes(tree), tree.node_first_child, tree.node_next, tree.node_start,
-        tree.node_count, tree.order, _axis_periods(tree), abs2, rows,
+        tree.pos,
+        *_node_boxes(tree),
+        tree.node_first_child,
+        tree.node_next,
+        tree.node_start,
+        tree.node_count,
+        tree.order,
+        _axis_periods(tree),
+        abs2,
+        rows,
     )
     if nt:
         ball_count_kernel(tgt, bool(symmetric), h_tree, hmax, *args, counts)

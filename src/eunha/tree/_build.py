@@ -97,7 +97,9 @@ def morton_keys(pos, ndim, origin, root_half, max_level):
             icoord[i, a] = iv
         if ndim == 3:
             keys[i] = (
-                (_spread3(icoord[i, 0]) << 2) | (_spread3(icoord[i, 1]) << 1) | _spread3(icoord[i, 2])
+                (_spread3(icoord[i, 0]) << 2)
+                | (_spread3(icoord[i, 1]) << 1)
+                | _spread3(icoord[i, 2])
             )
         elif ndim == 2:
             keys[i] = (_spread2(icoord[i, 0]) << 1) | _spread2(icoord[i, 1])
@@ -119,8 +121,7 @@ def _common_level(ka, kb, ndim, max_level):
         b += 1
     total = ndim * max_level
     lev = (total - 1 - b) // ndim
-    if lev > max_level:
-        lev = max_level
+    lev = min(lev, max_level)
     return lev
 
 
@@ -207,8 +208,7 @@ def build_nodes(keys, icoord, pos, ndim, origin, root_half, max_level, leaf_size
             a1 = bounds[v + 1]
             if a1 > a0:
                 cl = _common_level(keys[a0], keys[a1 - 1], ndim, max_level)
-                if cl < lev + 1:  # cannot happen for sorted keys; defensive
-                    cl = lev + 1
+                cl = max(cl, lev + 1)  # always true for sorted keys; defensive
                 st_s[sp] = a0
                 st_e[sp] = a1
                 st_l[sp] = cl
@@ -232,17 +232,13 @@ def build_nodes(keys, icoord, pos, ndim, origin, root_half, max_level, leaf_size
             for j in range(start[node], start[node] + count[node]):
                 for a in range(3):
                     x = pos[j, a]
-                    if x < bmin[node, a]:
-                        bmin[node, a] = x
-                    if x > bmax[node, a]:
-                        bmax[node, a] = x
+                    bmin[node, a] = min(bmin[node, a], x)
+                    bmax[node, a] = max(bmax[node, a], x)
         p = parent[node]
         if p >= 0:
             for a in range(3):
-                if bmin[node, a] < bmin[p, a]:
-                    bmin[p, a] = bmin[node, a]
-                if bmax[node, a] > bmax[p, a]:
-                    bmax[p, a] = bmax[node, a]
+                bmin[p, a] = min(bmin[p, a], bmin[node, a])
+                bmax[p, a] = max(bmax[p, a], bmax[node, a])
 
     return (
         center[:m].copy(),
@@ -272,7 +268,6 @@ def wrap_positions(pos, box, ndim):
                 x = x - L * np.floor(x / L)
                 if x >= L:  # round-off for tiny negative x
                     x = 0.0
-                if x < 0.0:
-                    x = 0.0
+                x = max(x, 0.0)
                 out[i, a] = x
     return out

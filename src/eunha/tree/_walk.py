@@ -10,8 +10,10 @@ Every walk is the flat, stackless loop over the pre-ordered nodes::
         else:
             node = next[node]
 
-Nodes are pruned with the distance from the query point to the node's tight bounding box
-(``bmin``/``bmax``, minimum image in periodic boxes).  Pruning is made conservative by a tiny slack
+Nodes are pruned with the distance from the query point (or the group's box) to the node's tight
+bounding box, given as centre ``bc`` and half extent ``be`` (minimum image in periodic boxes; the
+branch-free minimum image :func:`_mi_abs` takes the axis period ``Lw``, ``inf`` for a non-periodic
+or unused axis).  Pruning is made conservative by a tiny slack
 (:data:`PRUNE_REL`, :data:`PRUNE_ABS`) so that floating-point round-off can never prune a node that
 holds a particle whose *computed* distance passes the test: the searches are exact with respect to the
 pair distances they report.
@@ -21,6 +23,7 @@ Public helper
 :func:`min_image` (scalar, jitted) may be imported by other kernels.
 """
 
+# ruff: noqa: FURB136, PLR1730  (explicit selects keep the numba hot loops branch-free)
 from __future__ import annotations
 
 import numpy as np
@@ -138,8 +141,27 @@ def _point_d2(pos, a0, n, x, y, z, Lw, dd):
 
 
 @njit(cache=True)
-def _gather(gc0, gc1, gc2, ge0, ge1, ge2, thr, pos, bc, be, first_child, nxt, start, count, Lw,
-            cx, cy, cz, cid):
+def _gather(
+    gc0,
+    gc1,
+    gc2,
+    ge0,
+    ge1,
+    ge2,
+    thr,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    Lw,
+    cx,
+    cy,
+    cz,
+    cid,
+):
     """Copy (SoA) every particle of every leaf whose bounding box is closer than sqrt(thr) to the box
     of centre gc / half-extent ge.  Returns the number of particles found (copied only while they fit
     the buffers: a return value > len(cx) means "grow the buffers and call again")."""
@@ -185,7 +207,7 @@ def _bucket_sort(sd, si, ns, top, ndim, tmp, bk):
     if ns <= 1:
         return
     nb = 2 * ns
-    cnt = bk[2 * ns:2 * ns + nb + 1]
+    cnt = bk[2 * ns : 2 * ns + nb + 1]
     for b in range(nb + 1):
         cnt[b] = 0
     inv = 1.0 / top if top > 0.0 else 0.0
@@ -306,8 +328,14 @@ def _group_box(tgt, t0, t1, pos, flag):
         hi1 = max(hi1, pos[p, 1])
         lo2 = min(lo2, pos[p, 2])
         hi2 = max(hi2, pos[p, 2])
-    return (0.5 * (lo0 + hi0), 0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2),
-            0.5 * (hi0 - lo0), 0.5 * (hi1 - lo1), 0.5 * (hi2 - lo2))
+    return (
+        0.5 * (lo0 + hi0),
+        0.5 * (lo1 + hi1),
+        0.5 * (lo2 + hi2),
+        0.5 * (hi0 - lo0),
+        0.5 * (hi1 - lo1),
+        0.5 * (hi2 - lo2),
+    )
 
 
 @njit(cache=True)
@@ -335,9 +363,43 @@ def _filter_box(gc0, gc1, gc2, ge0, ge1, ge2, thr, m, sx, sy, sz, sid, Lw, cx, c
 
 
 @njit(cache=True)
-def _knn_super(s0, s1, gstart, gnode, tgt, k, pos, bc, be, first_child, nxt, start, count, parent,
-               order, Lw, abs2, out_d, out_i, out_row, sx, sy, sz, sid, cx, cy, cz, cid, dd, sd, si,
-               bk, gbox, grok2, ndim):
+def _knn_super(
+    s0,
+    s1,
+    gstart,
+    gnode,
+    tgt,
+    k,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    parent,
+    order,
+    Lw,
+    abs2,
+    out_d,
+    out_i,
+    out_row,
+    sx,
+    sy,
+    sz,
+    sid,
+    cx,
+    cy,
+    cz,
+    cid,
+    dd,
+    sd,
+    si,
+    bk,
+    gbox,
+    grok2,
+    ndim,
+):
     """Exact kNN (self first) of the targets of groups s0..s1-1 (one super-group).
 
     For every group (targets sharing a small node g):
@@ -393,26 +455,66 @@ def _knn_super(s0, s1, gstart, gnode, tgt, k, pos, bc, be, first_child, nxt, sta
         r1 = _SEED_FRAC * np.sqrt(hc)
         grok2[q] = r1 * r1
         rs2 = max(rs2, r1 * r1)
-    ms = _gather(0.5 * (lo0 + hi0), 0.5 * (lo1 + hi1), 0.5 * (lo2 + hi2), 0.5 * (hi0 - lo0),
-                 0.5 * (hi1 - lo1), 0.5 * (hi2 - lo2), rs2 * (1.0 + PRUNE_REL) + abs2, pos, bc, be,
-                 first_child, nxt, start, count, Lw, sx, sy, sz, sid)
+    ms = _gather(
+        0.5 * (lo0 + hi0),
+        0.5 * (lo1 + hi1),
+        0.5 * (lo2 + hi2),
+        0.5 * (hi0 - lo0),
+        0.5 * (hi1 - lo1),
+        0.5 * (hi2 - lo2),
+        rs2 * (1.0 + PRUNE_REL) + abs2,
+        pos,
+        bc,
+        be,
+        first_child,
+        nxt,
+        start,
+        count,
+        Lw,
+        sx,
+        sy,
+        sz,
+        sid,
+    )
     if ms > cap:
         return ms
     for q in range(ng):
         gi = s0 + q
         rok2 = grok2[q]
-        m = _filter_box(gbox[q, 0], gbox[q, 1], gbox[q, 2], gbox[q, 3], gbox[q, 4], gbox[q, 5],
-                        rok2 * (1.0 + PRUNE_REL) + abs2, ms, sx, sy, sz, sid, Lw, cx, cy, cz, cid, dd)
+        m = _filter_box(
+            gbox[q, 0],
+            gbox[q, 1],
+            gbox[q, 2],
+            gbox[q, 3],
+            gbox[q, 4],
+            gbox[q, 5],
+            rok2 * (1.0 + PRUNE_REL) + abs2,
+            ms,
+            sx,
+            sy,
+            sz,
+            sid,
+            Lw,
+            cx,
+            cy,
+            cz,
+            cid,
+            dd,
+        )
         for t in range(gstart[gi], gstart[gi + 1]):
             p = tgt[t]
             x = pos[p, 0]
             y = pos[p, 1]
             z = pos[p, 2]
-            ns, b = _select(p, x, y, z, k, m, np.inf, rok2, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndim)
+            ns, b = _select(
+                p, x, y, z, k, m, np.inf, rok2, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndim
+            )
             if ns < 0:
                 if b <= rs2:
                     # the super set is complete within sqrt(rs2) of this target
-                    ns, b = _select(p, x, y, z, k, ms, b, rs2, sx, sy, sz, sid, Lw, dd, sd, si, bk, ndim)
+                    ns, b = _select(
+                        p, x, y, z, k, ms, b, rs2, sx, sy, sz, sid, Lw, dd, sd, si, bk, ndim
+                    )
                 else:
                     if b == np.inf:  # fewer than k candidates: bound from A's particles
                         a = gnode[gi]
@@ -420,24 +522,83 @@ def _knn_super(s0, s1, gstart, gnode, tgt, k, pos, bc, be, first_child, nxt, sta
                             a = parent[a]
                         mx = _point_d2(pos, start[a], count[a], x, y, z, Lw, dd)
                         b = _kth_bound(dd, count[a], k, 0.0, mx, _NBIS_BOUND)
-                    m2 = _gather(x, y, z, 0.0, 0.0, 0.0, b * (1.0 + PRUNE_REL) + abs2, pos, bc, be,
-                                 first_child, nxt, start, count, Lw, cx, cy, cz, cid)
+                    m2 = _gather(
+                        x,
+                        y,
+                        z,
+                        0.0,
+                        0.0,
+                        0.0,
+                        b * (1.0 + PRUNE_REL) + abs2,
+                        pos,
+                        bc,
+                        be,
+                        first_child,
+                        nxt,
+                        start,
+                        count,
+                        Lw,
+                        cx,
+                        cy,
+                        cz,
+                        cid,
+                    )
                     if m2 > cap:
                         return m2
-                    ns, b = _select(p, x, y, z, k, m2, b, b, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndim)
+                    ns, b = _select(
+                        p, x, y, z, k, m2, b, b, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndim
+                    )
                     _write_row(out_row[t], p, k, sd, si, order, out_d, out_i)
                     # the group's filtered candidates were overwritten: filter again
-                    m = _filter_box(gbox[q, 0], gbox[q, 1], gbox[q, 2], gbox[q, 3], gbox[q, 4],
-                                    gbox[q, 5], rok2 * (1.0 + PRUNE_REL) + abs2, ms, sx, sy, sz,
-                                    sid, Lw, cx, cy, cz, cid, dd)
+                    m = _filter_box(
+                        gbox[q, 0],
+                        gbox[q, 1],
+                        gbox[q, 2],
+                        gbox[q, 3],
+                        gbox[q, 4],
+                        gbox[q, 5],
+                        rok2 * (1.0 + PRUNE_REL) + abs2,
+                        ms,
+                        sx,
+                        sy,
+                        sz,
+                        sid,
+                        Lw,
+                        cx,
+                        cy,
+                        cz,
+                        cid,
+                        dd,
+                    )
                     continue
             _write_row(out_row[t], p, k, sd, si, order, out_d, out_i)
     return 0
 
 
 @njit(cache=True, parallel=True)
-def knn_groups_kernel(sstart, gstart, gnode, tgt, k, pos, bc, be, first_child, nxt, start, count,
-                      parent, order, Lw, abs2, out_d, out_i, out_row, max_groups, ndim):
+def knn_groups_kernel(
+    sstart,
+    gstart,
+    gnode,
+    tgt,
+    k,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    parent,
+    order,
+    Lw,
+    abs2,
+    out_d,
+    out_i,
+    out_row,
+    max_groups,
+    ndim,
+):
     """kNN of tree particles ``tgt`` (tree indices, sorted), processed in groups and super-groups.
 
     Group gi holds targets tgt[gstart[gi]:gstart[gi+1]] sharing node gnode[gi]; super-group si holds
@@ -466,10 +627,43 @@ def knn_groups_kernel(sstart, gstart, gnode, tgt, k, pos, bc, be, first_child, n
         c1 = min(nsup, (ch + 1) * _GROUP_CHUNK)
         for sp in range(ch * _GROUP_CHUNK, c1):
             while True:
-                need = _knn_super(sstart[sp], sstart[sp + 1], gstart, gnode, tgt, k, pos, bc, be,
-                                  first_child, nxt, start, count, parent, order, Lw, abs2, out_d,
-                                  out_i, out_row, sx, sy, sz, sid, cx, cy, cz, cid, dd, sd, si,
-                                  bk, gbox, grok2, ndim)
+                need = _knn_super(
+                    sstart[sp],
+                    sstart[sp + 1],
+                    gstart,
+                    gnode,
+                    tgt,
+                    k,
+                    pos,
+                    bc,
+                    be,
+                    first_child,
+                    nxt,
+                    start,
+                    count,
+                    parent,
+                    order,
+                    Lw,
+                    abs2,
+                    out_d,
+                    out_i,
+                    out_row,
+                    sx,
+                    sy,
+                    sz,
+                    sid,
+                    cx,
+                    cy,
+                    cz,
+                    cid,
+                    dd,
+                    sd,
+                    si,
+                    bk,
+                    gbox,
+                    grok2,
+                    ndim,
+                )
                 if need == 0:
                     break
                 cap = 2 * need
@@ -512,8 +706,9 @@ def _box_gap2(node, x, y, z, bc, be, Lw):
 
 
 @njit(cache=True, parallel=True)
-def knn_points_kernel(pts, k, pos, bc, be, first_child, nxt, start, count, parent, order, Lw,
-                      abs2, out_d, out_i, ndim):
+def knn_points_kernel(
+    pts, k, pos, bc, be, first_child, nxt, start, count, parent, order, Lw, abs2, out_d, out_i, ndim
+):
     """kNN of arbitrary points ``pts`` (N_q, 3) (already wrapped if periodic); nothing excluded.
 
     Per point: descend from the root into the daughter with the smallest box distance among those
@@ -563,8 +758,27 @@ def knn_points_kernel(pts, k, pos, bc, be, first_child, nxt, start, count, paren
                 else:
                     mx = _point_d2(pos, start[seed], na, x, y, z, Lw, dd)
                     b = _kth_bound(dd, na, k, 0.0, mx, _NBIS_BOUND)
-                    m = _gather(x, y, z, 0.0, 0.0, 0.0, b * (1.0 + PRUNE_REL) + abs2, pos, bc, be,
-                                first_child, nxt, start, count, Lw, cx, cy, cz, cid)
+                    m = _gather(
+                        x,
+                        y,
+                        z,
+                        0.0,
+                        0.0,
+                        0.0,
+                        b * (1.0 + PRUNE_REL) + abs2,
+                        pos,
+                        bc,
+                        be,
+                        first_child,
+                        nxt,
+                        start,
+                        count,
+                        Lw,
+                        cx,
+                        cy,
+                        cz,
+                        cid,
+                    )
                 if m <= cap:
                     break
                 cap = 2 * m
@@ -602,8 +816,25 @@ def node_hmax_kernel(h_tree, first_child, start, count, parent):
 
 
 @njit(cache=True)
-def _ball_walk(p, hp, symmetric, h_tree, hmax, pos, bc, be, first_child, nxt, start, count, order,
-               Lw, abs2, out, o0):
+def _ball_walk(
+    p,
+    hp,
+    symmetric,
+    h_tree,
+    hmax,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    order,
+    Lw,
+    abs2,
+    out,
+    o0,
+):
     """Visit all j with r_pj < h_p (gather) or r_pj < max(h_p, h_j) (symmetric).
 
     Writes original indices into ``out[o0:]`` when ``o0 >= 0``; returns the number found.  The target
@@ -651,25 +882,92 @@ def _ball_walk(p, hp, symmetric, h_tree, hmax, pos, bc, be, first_child, nxt, st
 
 
 @njit(cache=True, parallel=True)
-def ball_count_kernel(tgt, symmetric, h_tree, hmax, pos, bc, be, first_child, nxt, start, count,
-                      order, Lw, abs2, out_row, counts):
+def ball_count_kernel(
+    tgt,
+    symmetric,
+    h_tree,
+    hmax,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    order,
+    Lw,
+    abs2,
+    out_row,
+    counts,
+):
     """First pass of neighbours_within: number of neighbours of each target."""
     nt = tgt.shape[0]
     dummy = np.empty(1, dtype=np.int64)
     for t in prange(nt):
         p = tgt[t]
-        counts[out_row[t]] = _ball_walk(p, h_tree[p], symmetric, h_tree, hmax, pos, bc, be,
-                                        first_child, nxt, start, count, order, Lw, abs2, dummy, -1)
+        counts[out_row[t]] = _ball_walk(
+            p,
+            h_tree[p],
+            symmetric,
+            h_tree,
+            hmax,
+            pos,
+            bc,
+            be,
+            first_child,
+            nxt,
+            start,
+            count,
+            order,
+            Lw,
+            abs2,
+            dummy,
+            -1,
+        )
 
 
 @njit(cache=True, parallel=True)
-def ball_fill_kernel(tgt, symmetric, h_tree, hmax, pos, bc, be, first_child, nxt, start, count,
-                     order, Lw, abs2, out_row, offsets, indices):
+def ball_fill_kernel(
+    tgt,
+    symmetric,
+    h_tree,
+    hmax,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    order,
+    Lw,
+    abs2,
+    out_row,
+    offsets,
+    indices,
+):
     """Second pass of neighbours_within: fill the CSR rows and sort each ascending."""
     nt = tgt.shape[0]
     for t in prange(nt):
         p = tgt[t]
         o0 = offsets[out_row[t]]
-        nf = _ball_walk(p, h_tree[p], symmetric, h_tree, hmax, pos, bc, be, first_child, nxt,
-                        start, count, order, Lw, abs2, indices, o0)
-        indices[o0:o0 + nf].sort()
+        nf = _ball_walk(
+            p,
+            h_tree[p],
+            symmetric,
+            h_tree,
+            hmax,
+            pos,
+            bc,
+            be,
+            first_child,
+            nxt,
+            start,
+            count,
+            order,
+            Lw,
+            abs2,
+            indices,
+            o0,
+        )
+        indices[o0 : o0 + nf].sort()
