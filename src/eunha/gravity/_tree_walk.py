@@ -100,31 +100,23 @@ POLY_XMAX = 4.0
 
 @njit(cache=True)
 def _poly(c, x):
-    """Horner evaluation of ``sum_k c[k] t^k`` with ``t = x / 2 - 1`` (x in [0, 4]), 0 beyond.
+    """``sum_k c[k] t^k`` (degree 18) with ``t = x / 2 - 1`` for ``x`` in [0, 4], 0 beyond.
 
-    Written out (no inner loop) so that loops over targets that call it vectorise.
+    Estrin's scheme (shorter dependency chains than Horner), written out without loops so that
+    the loops over targets that call it vectorise.
     """
     xx = min(x, POLY_XMAX)
     t = 0.5 * xx - 1.0
-    p = c[18]
-    p = p * t + c[17]
-    p = p * t + c[16]
-    p = p * t + c[15]
-    p = p * t + c[14]
-    p = p * t + c[13]
-    p = p * t + c[12]
-    p = p * t + c[11]
-    p = p * t + c[10]
-    p = p * t + c[9]
-    p = p * t + c[8]
-    p = p * t + c[7]
-    p = p * t + c[6]
-    p = p * t + c[5]
-    p = p * t + c[4]
-    p = p * t + c[3]
-    p = p * t + c[2]
-    p = p * t + c[1]
-    p = p * t + c[0]
+    t2 = t * t
+    t4 = t2 * t2
+    t8 = t4 * t4
+    t16 = t8 * t8
+    b0 = (c[0] + c[1] * t) + (c[2] + c[3] * t) * t2
+    b1 = (c[4] + c[5] * t) + (c[6] + c[7] * t) * t2
+    b2 = (c[8] + c[9] * t) + (c[10] + c[11] * t) * t2
+    b3 = (c[12] + c[13] * t) + (c[14] + c[15] * t) * t2
+    b4 = (c[16] + c[17] * t) + c[18] * t2
+    p = (b0 + b1 * t4) + (b2 + b3 * t4) * t8 + b4 * t16
     if x > POLY_XMAX:
         p = 0.0
     return p
@@ -298,9 +290,76 @@ def _flush(
                     ay[i] -= f * dy
                     az[i] -= f * dz
                     ph[i] -= mir
-    # --- near leaves: exact kernels with softening, self excluded ---------------------------
+    # --- near leaves: one image for the whole group (entries >= 0) -----------------------
+    # Pairs beyond the softening are summed in a vectorised loop (masked); pairs inside it, and
+    # the self pairs, are counted there and then done by a scalar pass with the exact kernel.
     for q in range(nn):
         leaf = nlist[q]
+        if leaf < 0:
+            continue
+        s0 = start[leaf]
+        for j in range(s0, s0 + count[leaf]):
+            xs = pos[j, 0]
+            ys = pos[j, 1]
+            zs = pos[j, 2]
+            if periodic:
+                xs = cx + _wrap(xs - cx, L, halfL)
+                ys = cy + _wrap(ys - cy, L, halfL)
+                zs = cz + _wrap(zs - cz, L, halfL)
+            m = mass[j]
+            hj = h[j]
+            nsoft = 0
+            for i in range(nt):
+                dx = tx[i] - xs
+                dy = ty[i] - ys
+                dz = tz[i] - zs
+                r2 = dx * dx + dy * dy + dz * dz
+                hh = max(hj, th[i])
+                ok = r2 > hh * hh
+                r2c = r2 if ok else 1.0
+                w = m if ok else 0.0
+                nsoft += 0 if ok else 1
+                ir = 1.0 / math.sqrt(r2c)
+                wir = w * ir
+                if short_range:
+                    x = a_split * r2c * ir
+                    f = wir * ir * ir * _poly(pf, x)
+                    p = wir * _poly(pc, x)
+                else:
+                    f = wir * ir * ir
+                    p = wir
+                ax[i] -= f * dx
+                ay[i] -= f * dy
+                az[i] -= f * dz
+                ph[i] -= p
+            if nsoft == 0:
+                continue
+            for i in range(nt):
+                if j == tkg[i]:
+                    continue
+                dx = tx[i] - xs
+                dy = ty[i] - ys
+                dz = tz[i] - zs
+                r2 = dx * dx + dy * dy + dz * dz
+                hh = max(hj, th[i])
+                if r2 > hh * hh or (r2 == 0.0 and hh == 0.0):
+                    continue
+                r = math.sqrt(r2)
+                if short_range:
+                    d1 = short_range_d1(r, hh, a_split)
+                    ph[i] -= m * short_range_psi(r, hh, a_split)
+                else:
+                    d1 = -spline_g(r, hh)
+                    ph[i] -= m * spline_psi(r, hh)
+                ax[i] += m * d1 * dx
+                ay[i] += m * d1 * dy
+                az[i] += m * d1 * dz
+    # --- near leaves needing per-pair minimum images (entries < 0; tiny periodic boxes) -----
+    for q in range(nn):
+        leaf = nlist[q]
+        if leaf >= 0:
+            continue
+        leaf = -leaf - 1
         s0 = start[leaf]
         for i in range(nt):
             k = tkg[i]
@@ -312,13 +371,9 @@ def _flush(
             for j in range(s0, s0 + count[leaf]):
                 if j == k:
                     continue
-                dx = tx[i] - pos[j, 0]
-                dy = ty[i] - pos[j, 1]
-                dz = tz[i] - pos[j, 2]
-                if periodic:
-                    dx = _wrap(dx, L, halfL)
-                    dy = _wrap(dy, L, halfL)
-                    dz = _wrap(dz, L, halfL)
+                dx = _wrap(tx[i] - pos[j, 0], L, halfL)
+                dy = _wrap(ty[i] - pos[j, 1], L, halfL)
+                dz = _wrap(tz[i] - pos[j, 2], L, halfL)
                 r2 = dx * dx + dy * dy + dz * dz
                 hh = max(h[j], hi)
                 if r2 == 0.0 and hh == 0.0:
@@ -327,12 +382,10 @@ def _flush(
                 m = mass[j]
                 if short_range:
                     d1 = short_range_d1(r, hh, a_split)
-                    if want_pot:
-                        sp -= m * short_range_psi(r, hh, a_split)
+                    sp -= m * short_range_psi(r, hh, a_split)
                 else:
                     d1 = -spline_g(r, hh)
-                    if want_pot:
-                        sp -= m * spline_psi(r, hh)
+                    sp -= m * spline_psi(r, hh)
                 sx += m * d1 * dx
                 sy += m * d1 * dy
                 sz += m * d1 * dz
@@ -494,17 +547,20 @@ def gravity_group_walk(
                 node = fc
             else:
                 hm = max(nd[node, 18], hb)
-                far = (not mine) and g2 > hm * hm
-                if far and periodic:
+                one_image = True
+                if periodic:
                     fx = abs(ex) + nd[node, 13] + bx
                     fy = abs(ey) + nd[node, 14] + by
                     fz = abs(ez) + nd[node, 15] + bz
-                    far = fx < halfL and fy < halfL and fz < halfL
-                if far:
+                    one_image = fx < halfL and fy < halfL and fz < halfL
+                if one_image and not mine and g2 > hm * hm:
                     flist[nf] = node
                     nf += 1
-                else:
+                elif one_image:
                     nlist[nn] = node
+                    nn += 1
+                else:
+                    nlist[nn] = -node - 1
                     nn += 1
                 ninter += count[node]
                 node = nxt[node]

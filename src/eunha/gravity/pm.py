@@ -39,72 +39,87 @@ ASSIGNMENT_ORDER = {"ngp": 1, "cic": 2, "tsc": 3}
 
 
 @njit(cache=True)
-def _weights(u, p, w):
-    """1D window weights for mesh coordinate ``u``; returns the first node index."""
+def _weights(u, p):
+    """1D window of order ``p`` at mesh coordinate ``u``: (first node, w0, w1, w2)."""
     if p == 1:
         i = int(math.floor(u + 0.5))  # noqa: RUF046 (numba int)
-        w[0] = 1.0
-        return i
+        return i, 1.0, 0.0, 0.0
     if p == 2:
         i = int(math.floor(u))  # noqa: RUF046 (numba int)
         t = u - i
-        w[0] = 1.0 - t
-        w[1] = t
-        return i
+        return i, 1.0 - t, t, 0.0
     i = int(math.floor(u + 0.5))  # noqa: RUF046 (numba int)
     t = u - i
-    w[0] = 0.5 * (0.5 - t) * (0.5 - t)
-    w[1] = 0.75 - t * t
-    w[2] = 0.5 * (0.5 + t) * (0.5 + t)
-    return i - 1
+    return i - 1, 0.5 * (0.5 - t) * (0.5 - t), 0.75 - t * t, 0.5 * (0.5 + t) * (0.5 + t)
+
+
+@njit(cache=True)
+def _wrap_index(i, ng):
+    """``i mod ng`` for ``-ng <= i < 2 ng``."""
+    if i >= ng:
+        return i - ng
+    if i < 0:
+        return i + ng
+    return i
 
 
 @njit(cache=True)
 def _assign(pos, mass, ng, L, p, grid):
     """Add the mass of every particle to ``grid`` (ng, ng, ng) with window order ``p``."""
     scale = ng / L
-    wx = np.empty(3)
-    wy = np.empty(3)
-    wz = np.empty(3)
     for q in range(pos.shape[0]):
-        ix = _weights(pos[q, 0] * scale, p, wx)
-        iy = _weights(pos[q, 1] * scale, p, wy)
-        iz = _weights(pos[q, 2] * scale, p, wz)
+        ix, x0, x1, x2 = _weights(pos[q, 0] * scale, p)
+        iy, y0, y1, y2 = _weights(pos[q, 1] * scale, p)
+        iz, z0, z1, z2 = _weights(pos[q, 2] * scale, p)
+        wx = (x0, x1, x2)
+        wy = (y0, y1, y2)
+        wz = (z0, z1, z2)
         m = mass[q]
         for a in range(p):
-            ga = (ix + a) % ng
+            ga = _wrap_index(ix + a, ng)
             ma = m * wx[a]
             for b in range(p):
-                gb = (iy + b) % ng
+                gb = _wrap_index(iy + b, ng)
                 mb = ma * wy[b]
                 for c in range(p):
-                    grid[ga, gb, (iz + c) % ng] += mb * wz[c]
+                    grid[ga, gb, _wrap_index(iz + c, ng)] += mb * wz[c]
 
 
 @njit(cache=True, parallel=True)
-def _interpolate(pos, ng, L, p, fields, out):
-    """``out[q, f] = sum W fields[f]`` at each position (fields: (nf, ng, ng, ng))."""
+def _interpolate(pos, ng, L, p, f0, f1, f2, f3, nf, out):
+    """``out[q, k] = sum_cells W f_k`` at each position for the first ``nf`` fields."""
     scale = ng / L
-    nf = fields.shape[0]
     for q in prange(pos.shape[0]):
-        wx = np.empty(3)
-        wy = np.empty(3)
-        wz = np.empty(3)
-        ix = _weights(pos[q, 0] * scale, p, wx)
-        iy = _weights(pos[q, 1] * scale, p, wy)
-        iz = _weights(pos[q, 2] * scale, p, wz)
-        for f in range(nf):
-            out[q, f] = 0.0
+        ix, x0, x1, x2 = _weights(pos[q, 0] * scale, p)
+        iy, y0, y1, y2 = _weights(pos[q, 1] * scale, p)
+        iz, z0, z1, z2 = _weights(pos[q, 2] * scale, p)
+        wx = (x0, x1, x2)
+        wy = (y0, y1, y2)
+        wz = (z0, z1, z2)
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        s3 = 0.0
         for a in range(p):
-            ga = (ix + a) % ng
+            ga = _wrap_index(ix + a, ng)
             for b in range(p):
-                gb = (iy + b) % ng
+                gb = _wrap_index(iy + b, ng)
                 wab = wx[a] * wy[b]
                 for c in range(p):
-                    gc = (iz + c) % ng
+                    gc = _wrap_index(iz + c, ng)
                     w = wab * wz[c]
-                    for f in range(nf):
-                        out[q, f] += w * fields[f, ga, gb, gc]
+                    s0 += w * f0[ga, gb, gc]
+                    if nf > 1:
+                        s1 += w * f1[ga, gb, gc]
+                        s2 += w * f2[ga, gb, gc]
+                    if nf > 3:
+                        s3 += w * f3[ga, gb, gc]
+        out[q, 0] = s0
+        if nf > 1:
+            out[q, 1] = s1
+            out[q, 2] = s2
+        if nf > 3:
+            out[q, 3] = s3
 
 
 @njit(cache=True, parallel=True)
@@ -141,8 +156,9 @@ def _green(rho_k, ng, L, r_s, p, G, phi_k):
 
 
 @njit(cache=True, parallel=True)
-def _gradient_k(phi_k, ng, L, axis, out):
-    """``out = -i k_axis phi_k`` with the Nyquist wavenumber of ``axis`` set to zero."""
+def _gradient_k(phi_k, ng, L, out):
+    """``out[d] = -i k_d phi_k`` for d = x, y, z; the Nyquist wavenumber of each differentiated
+    axis is set to zero (its derivative is not real-representable)."""
     nz = phi_k.shape[2]
     kf = 2.0 * math.pi / L
     for i in prange(ng):
@@ -157,13 +173,10 @@ def _gradient_k(phi_k, ng, L, axis, out):
                 ll = l
                 if 2 * l == ng:
                     ll = 0
-                if axis == 0:
-                    k = kf * ii
-                elif axis == 1:
-                    k = kf * jj
-                else:
-                    k = kf * ll
-                out[i, j, l] = -1j * k * phi_k[i, j, l]
+                v = -1j * phi_k[i, j, l]
+                out[0, i, j, l] = kf * ii * v
+                out[1, i, j, l] = kf * jj * v
+                out[2, i, j, l] = kf * ll * v
 
 
 @njit(cache=True, parallel=True)
@@ -278,11 +291,11 @@ def pm_long_range(
     fields = []
     shape = (ng, ng, ng)
     if want_acc and differentiation == "spectral":
-        tmp = np.empty_like(phi_k)
-        for axis in range(3):
-            _gradient_k(phi_k, ng, L, axis, tmp)
-            fields.append(scipy.fft.irfftn(tmp, s=shape, workers=workers))
-        del tmp
+        grad_k = np.empty((3,) + phi_k.shape, dtype=phi_k.dtype)
+        _gradient_k(phi_k, ng, L, grad_k)
+        grad = scipy.fft.irfftn(grad_k, s=shape, axes=(1, 2, 3), workers=workers)
+        del grad_k
+        fields.extend([grad[0], grad[1], grad[2]])
     if want_pot or (want_acc and differentiation == "fd4"):
         phi = scipy.fft.irfftn(phi_k, s=shape, workers=workers)
         if want_acc and differentiation == "fd4":
@@ -294,12 +307,14 @@ def pm_long_range(
             fields.append(phi)
     elif differentiation not in ("spectral", "fd4"):
         raise ValueError(f"unknown differentiation {differentiation!r}")
-    stack = np.ascontiguousarray(np.stack(fields))
-    del fields
+    nf = len(fields)  # 1 (potential), 3 (forces) or 4 (both)
+    dummy = np.zeros((1, 1, 1))
+    f = [*fields, dummy, dummy, dummy][:4]
     tp = positions if targets is None else targets
     tp = np.ascontiguousarray(np.mod(tp, L), dtype=np.float64)
-    out = np.empty((tp.shape[0], stack.shape[0]))
-    _interpolate(tp, ng, L, p, stack, out)
+    out = np.empty((tp.shape[0], nf))
+    _interpolate(tp, ng, L, p, f[0], f[1], f[2], f[3], nf, out)
+    del fields, f
     acc = np.ascontiguousarray(out[:, :3]) if want_acc else None
     pot = np.ascontiguousarray(out[:, -1]) if want_pot else None
     return acc, pot

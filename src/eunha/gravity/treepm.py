@@ -46,7 +46,10 @@ log = logging.getLogger(__name__)
 #: three pair interactions).
 LEAF_MULTIPOLE_MIN = 4
 #: Targets are walked in groups: the largest tree nodes holding at most this many particles.
-GROUP_SIZE = 16
+#: Measured fastest at equal accuracy for both the isolated tree and TreePM
+#: (benchmarks/GRAVITY_RESULTS.md): the walk is amortised over the group's targets, while the
+#: lists grow with the group's size (most for TreePM, whose r_cut is only ~3 spacings).
+GROUP_SIZE = 64
 #: Capacity of the per-group interaction lists (flushed when full).
 LIST_CAP = 2048
 
@@ -136,7 +139,7 @@ def evaluate(
     workers=None,
     tree=None,
     stats=None,
-    group_size=GROUP_SIZE,
+    group_size=None,
 ):
     """Tree or TreePM accelerations/potentials; see :func:`eunha.gravity.accelerations`.
 
@@ -163,6 +166,8 @@ def evaluate(
         A tree already built on these positions (same box/periodicity) to reuse.
     stats : dict, optional
         Filled with timings (s) and interaction counts.
+    group_size : int, optional
+        Targets per tree walk (default ``GROUP_SIZE`` = 64).
 
     Returns
     -------
@@ -221,10 +226,13 @@ def evaluate(
         rcut2 = 0.0
 
     polys = short_range_polys()
+    if group_size is None:
+        group_size = GROUP_SIZE
     if group_size < 1:
         raise ValueError("group_size must be >= 1")
-    gnode = group_nodes(tree.node_first_child, tree.node_next, tree.node_start,
-                        tree.node_count, int(group_size))
+    gnode = group_nodes(
+        tree.node_first_child, tree.node_next, tree.node_start, tree.node_count, int(group_size)
+    )
     goff = np.empty(gnode.shape[0] + 1, dtype=np.int64)
     goff[:-1] = np.searchsorted(tk, tree.node_start[gnode])
     goff[-1] = nt
