@@ -350,6 +350,7 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
     # every super-group boundary is a group boundary (a group node lies inside its super node)
     sstart = np.searchsorted(gstart, np.concatenate(([0], sbrk, [nt]))).astype(np.int64)
     max_groups = int(np.max(np.diff(sstart)))
+    max_gsize = int(np.max(np.diff(gstart)))
     # results are written in tree order (sequential, cache friendly) and then scattered to rows
     buf_d = np.empty((nt, k))
     buf_i = np.empty((nt, k), dtype=np.int64)
@@ -373,6 +374,7 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
         buf_i,
         np.arange(nt, dtype=np.int64),
         max_groups,
+        max_gsize,
         tree.ndim,
     )
     scatter_rows(buf_d, buf_i, rows, dist, idx)

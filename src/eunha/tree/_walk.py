@@ -398,6 +398,7 @@ def _knn_super(
     bk,
     gbox,
     grok2,
+    fb,
     ndim,
 ):
     """Exact kNN (self first) of the targets of groups s0..s1-1 (one super-group).
@@ -413,8 +414,8 @@ def _knn_super(
     group filters from it the particles within its own R1 of its own box; a target whose k-th nearest
     candidate lies within R1 is done (exact: nothing within R1 can have been missed).  Otherwise its
     k-th nearest candidate is an upper bound b on its true k-th distance, and the search is repeated
-    on the super set (if sqrt(b) <= max R1) or on a fresh gather of radius sqrt(b) around the
-    target, both complete, hence exact.
+    on the super-set particles within sqrt(b) of the target (if sqrt(b) <= max R1) or on a fresh
+    gather of radius sqrt(b) around it: both complete within sqrt(b), hence exact.
 
     Returns 0, or a buffer size > len(cx) that is needed (then the call must be repeated).
     """
@@ -501,76 +502,85 @@ def _knn_super(
             cid,
             dd,
         )
-        for t in range(gstart[gi], gstart[gi + 1]):
+        t0 = gstart[gi]
+        nfail = 0
+        for t in range(t0, gstart[gi + 1]):
+            p = tgt[t]
+            ns, b = _select(
+                p,
+                pos[p, 0],
+                pos[p, 1],
+                pos[p, 2],
+                k,
+                m,
+                np.inf,
+                rok2,
+                cx,
+                cy,
+                cz,
+                cid,
+                Lw,
+                dd,
+                sd,
+                si,
+                bk,
+                ndim,
+            )
+            if ns < 0:
+                fb[t - t0] = b
+                nfail += 1
+            else:
+                fb[t - t0] = -1.0
+                _write_row(out_row[t], p, k, sd, si, order, out_d, out_i)
+        if nfail == 0:
+            continue
+        # targets with fewer than k candidates within R1: b bounds their k-th distance; search again
+        # on a candidate set complete within sqrt(b) (the group's candidates are no longer needed)
+        for t in range(t0, gstart[gi + 1]):
+            b = fb[t - t0]
+            if b < 0.0:
+                continue
             p = tgt[t]
             x = pos[p, 0]
             y = pos[p, 1]
             z = pos[p, 2]
-            ns, b = _select(
-                p, x, y, z, k, m, np.inf, rok2, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndim
-            )
-            if ns < 0:
-                if b <= rs2:
-                    # the super set is complete within sqrt(rs2) of this target
-                    ns, b = _select(
-                        p, x, y, z, k, ms, b, rs2, sx, sy, sz, sid, Lw, dd, sd, si, bk, ndim
-                    )
-                else:
-                    if b == np.inf:  # fewer than k candidates: bound from A's particles
-                        a = gnode[gi]
-                        while count[a] < k:
-                            a = parent[a]
-                        mx = _point_d2(pos, start[a], count[a], x, y, z, Lw, dd)
-                        b = _kth_bound(dd, count[a], k, 0.0, mx, _NBIS_BOUND)
-                    m2 = _gather(
-                        x,
-                        y,
-                        z,
-                        0.0,
-                        0.0,
-                        0.0,
-                        b * (1.0 + PRUNE_REL) + abs2,
-                        pos,
-                        bc,
-                        be,
-                        first_child,
-                        nxt,
-                        start,
-                        count,
-                        Lw,
-                        cx,
-                        cy,
-                        cz,
-                        cid,
-                    )
-                    if m2 > cap:
-                        return m2
-                    ns, b = _select(
-                        p, x, y, z, k, m2, b, b, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndim
-                    )
-                    _write_row(out_row[t], p, k, sd, si, order, out_d, out_i)
-                    # the group's filtered candidates were overwritten: filter again
-                    m = _filter_box(
-                        gbox[q, 0],
-                        gbox[q, 1],
-                        gbox[q, 2],
-                        gbox[q, 3],
-                        gbox[q, 4],
-                        gbox[q, 5],
-                        rok2 * (1.0 + PRUNE_REL) + abs2,
-                        ms,
-                        sx,
-                        sy,
-                        sz,
-                        sid,
-                        Lw,
-                        cx,
-                        cy,
-                        cz,
-                        cid,
-                        dd,
-                    )
-                    continue
+            if b == np.inf:  # fewer than k candidates at all: bound from A's particles
+                a = gnode[gi]
+                while count[a] < k:
+                    a = parent[a]
+                mx = _point_d2(pos, start[a], count[a], x, y, z, Lw, dd)
+                b = _kth_bound(dd, count[a], k, 0.0, mx, _NBIS_BOUND)
+            thr = b * (1.0 + PRUNE_REL) + abs2
+            if b <= rs2:
+                # the super set is complete within sqrt(rs2) >= sqrt(b) of this target
+                m2 = _filter_box(
+                    x, y, z, 0.0, 0.0, 0.0, thr, ms, sx, sy, sz, sid, Lw, cx, cy, cz, cid, dd
+                )
+            else:
+                m2 = _gather(
+                    x,
+                    y,
+                    z,
+                    0.0,
+                    0.0,
+                    0.0,
+                    thr,
+                    pos,
+                    bc,
+                    be,
+                    first_child,
+                    nxt,
+                    start,
+                    count,
+                    Lw,
+                    cx,
+                    cy,
+                    cz,
+                    cid,
+                )
+                if m2 > cap:
+                    return m2
+            ns, b = _select(p, x, y, z, k, m2, b, b, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndim)
             _write_row(out_row[t], p, k, sd, si, order, out_d, out_i)
     return 0
 
@@ -597,6 +607,7 @@ def knn_groups_kernel(
     out_i,
     out_row,
     max_groups,
+    max_gsize,
     ndim,
 ):
     """kNN of tree particles ``tgt`` (tree indices, sorted), processed in groups and super-groups.
@@ -624,6 +635,7 @@ def knn_groups_kernel(
         bk = np.empty(4 * cap + 1, dtype=np.int64)
         gbox = np.empty((max_groups, 6))
         grok2 = np.empty(max_groups)
+        fb = np.empty(max_gsize)
         c1 = min(nsup, (ch + 1) * _GROUP_CHUNK)
         for sp in range(ch * _GROUP_CHUNK, c1):
             while True:
@@ -662,6 +674,7 @@ def knn_groups_kernel(
                     bk,
                     gbox,
                     grok2,
+                    fb,
                     ndim,
                 )
                 if need == 0:
