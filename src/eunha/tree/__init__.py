@@ -301,7 +301,8 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
 
     The result never depends on the seed radius (only the speed does): every reported set is the exact
     set of the k nearest particles, up to the choice among ties at the k-th distance.  Cost
-    O(N log N); about 5x faster than ``scipy.spatial.cKDTree.query`` (benchmarks/neighbours.py).
+    O(N log N); 4-6x the speed of ``scipy.spatial.cKDTree.query`` at k = 32 and 64 on
+    32^3 and 64^3 periodic sets (benchmarks/neighbours.py).
 
     Parameters
     ----------
