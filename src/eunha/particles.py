@@ -71,6 +71,8 @@ _COMMON = (
     FieldSpec("acc", np.float64, 3, None, _ACC, 0.0, "Acceleration at the particle's last force computation"),
     FieldSpec("time_bin", np.int8, 1, None, _NONE, 0.0, "Step length in ticks is 2**time_bin (timeline.py)"),
     FieldSpec("ti_begin", np.int64, 1, None, _NONE, 0.0, "Integer time of the start of the current step"),
+    FieldSpec("ti_end", np.int64, 1, None, _NONE, 0.0,
+              "Integer time of the end of the current step (ti_begin + 2**time_bin unless cut by the limiter)"),
 )
 
 GAS_FIELDS: tuple[FieldSpec, ...] = _COMMON + (

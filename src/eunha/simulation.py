@@ -38,6 +38,7 @@ from .integrator import drift_positions, kick, predict, wrap_periodic
 from .io.snapshot import write_snapshot
 from .io.snapshot_fields import gas_datasets
 from .particles import PART_TYPE, ParticleSet
+from .timestep.limiter import MAX_BIN_DIFFERENCE, limit_active_bins, wake_up, wake_up_targets
 from .timestep.timeline import Timeline
 
 __all__ = ["Simulation", "RunSummary", "RunError"]
@@ -106,6 +107,7 @@ class Simulation:
         self._pending_outputs = sorted(set(params.Output.times) | {ti.time_end})
         self.phase_time = dict.fromkeys(_PHASES, 0.0)
         self.energy_initial = None
+        self.woken_total = 0
         self.energy_last = None
         self._step_log = None
 
@@ -139,24 +141,42 @@ class Simulation:
 
     # -- physics pieces -------------------------------------------------------------------------------
     def _t_mid(self, ps: ParticleSet) -> np.ndarray:
+        """Middle of each particle's current step (where the half-step velocity is exact)."""
         tl = self.timeline
-        half_ticks = (np.int64(1) << ps.time_bin.astype(np.int64)) // 2
-        return tl.t_begin + (ps.ti_begin + half_ticks).astype(np.float64) * tl.dt_base
+        return tl.t_begin + 0.5 * (ps.ti_begin + ps.ti_end).astype(np.float64) * tl.dt_base
 
-    def _hydro_update(self, pos, vel_pred, entropy_pred, active) -> None:
+    def _predicted_sph_state(self, t: float, active: np.ndarray) -> dict[str, np.ndarray]:
+        """h and rho of every gas particle at time t: exact for the active ones (recomputed), predicted from
+        their last density estimate (at the start of their step) with the velocity divergence for the rest:
+        rho(t) = rho exp(-div v dt), h(t) = h exp(div v dt / ndim) (GADGET-2's prediction)."""
         gas = self.gas
-        all_gas = np.arange(gas.n, dtype=np.int64)
+        state = {k: gas.data[k] for k in ("f_gradh", "div_v", "curl_v", "balsara")}
+        if active.size == gas.n:
+            state["h"] = gas.h
+            state["rho"] = gas.rho
+            return state
+        dt = t - self.timeline.time(0) - gas.ti_begin.astype(np.float64) * self.timeline.dt_base
+        state["rho"] = gas.rho * np.exp(-gas.div_v * dt)
+        state["h"] = gas.h * np.exp(gas.div_v * dt / self.ndim)
+        return state
+
+    def _hydro_update(self, t: float, pos, vel_pred, entropy_pred, active) -> None:
+        """Tree, densities (active particles) and hydro forces (active particles) at time t."""
+        gas = self.gas
         t0 = _time.perf_counter()
         self.hydro.build(pos)
         t1 = _time.perf_counter()
-        self.hydro.density(pos, vel_pred, gas.mass, all_gas, gas.data)
+        self.hydro.density(pos, vel_pred, gas.mass, active, gas.data)
         if gas.pending_internal_energy is not None:
             g = self.params.Hydro.gamma
             entropy_pred[:] = (g - 1.0) * gas.pending_internal_energy / gas.rho ** (g - 1.0)
             gas.entropy[:] = entropy_pred
             gas.pending_internal_energy = None
         t2 = _time.perf_counter()
-        res = self.hydro.forces(pos, vel_pred, gas.mass, entropy_pred, gas.data, active)
+        state = self._predicted_sph_state(t, active)
+        state["h"][active] = gas.h[active]
+        state["rho"][active] = gas.rho[active]
+        res = self.hydro.forces(pos, vel_pred, gas.mass, entropy_pred, state, active)
         t3 = _time.perf_counter()
         gas.acc[active] = res["acc"]
         gas.dentropy_dt[active] = res["dentropy_dt"]
@@ -179,14 +199,40 @@ class Simulation:
                 )
 
     def _assign_steps(self, active: np.ndarray, ti_now) -> None:
-        """New bins for the active particles: Courant criterion (eq. 27), one global step for all."""
+        """New steps for the active particles (they start at ``ti_now``).
+
+        Criterion: the Courant step (eq. 27) capped by ``max_step``; with ``individual_steps`` each particle
+        gets the largest allowed power-of-two bin below its own step (eq. 29), otherwise all get the
+        smallest one.  With ``limiter`` the Saitoh & Makino (2009) limiter then caps active bins at their
+        neighbours' + 2 and wakes up inactive neighbours whose bins are more than 2 above.
+        """
         gas = self.gas
-        dt = self.hydro.courant_steps(gas.h[active], gas.vsig[active], self.params.TimeIntegration.courant)
-        dt_global = np.array([np.min(dt)]) if dt.size else np.array([np.inf])
-        dt_global = np.minimum(dt_global, self.timeline.step_length(self.timeline.max_bin))
-        bin_global = self.timeline.assign_bins(dt_global, ti_now)[0]
-        gas.time_bin[active] = bin_global
+        tl = self.timeline
+        ti = self.params.TimeIntegration
+        dt = self.hydro.courant_steps(gas.h[active], gas.vsig[active], ti.courant)
+        dt = np.minimum(dt, tl.step_length(tl.max_bin))
+        if not ti.individual_steps:
+            dt = np.full(active.size, np.min(dt) if dt.size else np.inf)
+        bins = tl.assign_bins(dt, ti_now).astype(np.int64)
+        if ti.individual_steps and ti.limiter and active.size:
+            targets, offsets, nb = self.hydro.last_neighbours
+            if not np.array_equal(targets, active):
+                raise RuntimeError("internal: limiter needs the neighbour lists of the active particles")
+            is_active = np.zeros(gas.n, dtype=np.bool_)
+            is_active[active] = True
+            tb = gas.time_bin.astype(np.int64)
+            bins = limit_active_bins(active, offsets, nb, tb, is_active, bins, MAX_BIN_DIFFERENCE)
+            # the capped bins must still be aligned with ti_now: only ever lowered, so they are
+            allowed = wake_up_targets(active, offsets, nb, bins, is_active, tb, MAX_BIN_DIFFERENCE)
+            woken = np.flatnonzero(allowed >= 0)
+            if woken.size:
+                t_start = tl.t_begin + gas.ti_begin[woken].astype(np.float64) * tl.dt_base
+                wake_up(woken, allowed[woken], ti_now, tl.dt_base, gas.pos, gas.vel, gas.acc, gas.entropy,
+                        gas.dentropy_dt, gas.ti_begin, gas.ti_end, gas.time_bin, tl.time(ti_now), t_start)
+                self.woken_total += woken.size
+        gas.time_bin[active] = bins
         gas.ti_begin[active] = ti_now
+        gas.ti_end[active] = ti_now + (np.int64(1) << bins)
 
     def _energy(self) -> tuple[float, float]:
         gas = self.gas
@@ -213,16 +259,21 @@ class Simulation:
         log.info("snapshot %s at t = %.6g (step %d)", path, t, self.step_count)
         return path
 
-    def _write_predicted_snapshot(self, t_out: float, t_now: float) -> None:
-        """A snapshot at a time inside the current step: drift/predict a copy, recompute h and rho there."""
+    def _write_predicted_snapshot(self, t_out: float, t_now: float, exact: np.ndarray | None = None) -> None:
+        """A snapshot of the state at ``t_out``: positions drifted from ``t_now``, velocities and entropies
+        predicted (except for the particles ``exact``, just kicked to ``t_out``), h and rho recomputed."""
         gas = self.gas
         pos = gas.pos.copy()
-        drift_positions(pos, gas.vel, t_out - t_now)
-        if self.periodic:
-            wrap_periodic(pos, self.box, self.ndim)
+        if t_out != t_now:
+            drift_positions(pos, gas.vel, t_out - t_now)
+            if self.periodic:
+                wrap_periodic(pos, self.box, self.ndim)
         t_mid = self._t_mid(gas)
         vel = predict(gas.vel, gas.acc, t_out, t_mid)
         entropy = predict(gas.entropy, gas.dentropy_dt, t_out, t_mid)
+        if exact is not None:
+            vel[exact] = gas.vel[exact]
+            entropy[exact] = gas.entropy[exact]
         state = {k: gas.data[k].copy() for k in ("h", "rho", "f_gradh", "div_v", "curl_v")}
         self.hydro.build(pos)
         self.hydro.density(pos, vel, gas.mass, np.arange(gas.n, dtype=np.int64), state)
@@ -236,15 +287,15 @@ class Simulation:
         all_gas = np.arange(gas.n, dtype=np.int64)
         gas.time_bin[:] = 0
         gas.ti_begin[:] = 0
-        # at t_begin the 'half-step' values are the initial ones (t_mid == t_begin for bin 0 ... use t_now)
-        self._hydro_update(gas.pos, gas.vel.copy(), gas.entropy.copy(), all_gas)
+        gas.ti_end[:] = 0
+        self._hydro_update(tl.t_begin, gas.pos, gas.vel.copy(), gas.entropy.copy(), all_gas)
         self.energy_initial = sum(self._energy())
         self.energy_last = self.energy_initial
         if self.params.Output.initial_snapshot:
             self._write_snapshot(tl.t_begin, gas.pos.copy(), gas.vel.copy(), gas.entropy.copy(),
                                  gas.rho.copy(), gas.h.copy())
         self._assign_steps(all_gas, tl.ti_current)
-        dt = tl.step_length(gas.time_bin)
+        dt = (gas.ti_end - gas.ti_begin).astype(np.float64) * tl.dt_base
         kick(gas.vel, gas.acc, 0.5 * dt)
         kick(gas.entropy, gas.dentropy_dt, 0.5 * dt)
 
@@ -254,7 +305,7 @@ class Simulation:
         tl = self.timeline
         ti_now = tl.ti_current
         t_now = tl.time(ti_now)
-        ti_next = tl.next_sync_point(gas.ti_begin, gas.time_bin)
+        ti_next = np.int64(gas.ti_end.min())
         t_next = tl.time(ti_next)
         tol = 1e-12 * (tl.t_end - tl.t_begin)
         # snapshots strictly inside (t_now, t_next): predicted state
@@ -266,14 +317,14 @@ class Simulation:
         drift_positions(gas.pos, gas.vel, t_next - t_now)
         if self.periodic:
             wrap_periodic(gas.pos, self.box, self.ndim)
-        active = tl.active_at(ti_next, gas.ti_begin, gas.time_bin)
+        active = np.flatnonzero(gas.ti_end == ti_next)
         t_mid = self._t_mid(gas)
         vel_pred = predict(gas.vel, gas.acc, t_next, t_mid)
         entropy_pred = predict(gas.entropy, gas.dentropy_dt, t_next, t_mid)
         self.phase_time["kick_drift"] += _time.perf_counter() - t0
-        self._hydro_update(gas.pos, vel_pred, entropy_pred, active)
+        self._hydro_update(t_next, gas.pos, vel_pred, entropy_pred, active)
         t0 = _time.perf_counter()
-        dt_old = tl.step_length(gas.time_bin[active])
+        dt_old = (gas.ti_end[active] - gas.ti_begin[active]).astype(np.float64) * tl.dt_base
         kick(gas.vel, gas.acc, 0.5 * dt_old, active)
         kick(gas.entropy, gas.dentropy_dt, 0.5 * dt_old, active)
         tl.ti_current = ti_next
@@ -286,12 +337,15 @@ class Simulation:
             self.energy_last = ekin + eint
         while self._pending_outputs and self._pending_outputs[0] <= t_next + tol:
             t_out = self._pending_outputs.pop(0)
-            self._write_snapshot(t_out, gas.pos.copy(), gas.vel.copy(), gas.entropy.copy(), gas.rho.copy(),
-                                 gas.h.copy())
+            if full_sync:
+                self._write_snapshot(t_out, gas.pos.copy(), gas.vel.copy(), gas.entropy.copy(),
+                                     gas.rho.copy(), gas.h.copy())
+            else:
+                self._write_predicted_snapshot(t_next, t_next, exact=active)
         if not tl.done():
             self._assign_steps(active, ti_next)
             t0 = _time.perf_counter()
-            dt_new = tl.step_length(gas.time_bin[active])
+            dt_new = (gas.ti_end[active] - gas.ti_begin[active]).astype(np.float64) * tl.dt_base
             kick(gas.vel, gas.acc, 0.5 * dt_new, active)
             kick(gas.entropy, gas.dentropy_dt, 0.5 * dt_new, active)
             self.phase_time["kick_drift"] += _time.perf_counter() - t0

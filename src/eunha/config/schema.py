@@ -182,6 +182,16 @@ class TimeIntegrationSection(_Section):
         description="Depth of the integer timeline: the smallest possible step is (time_end - time_begin) / 2**max_level.",
     )
     max_steps: int = Field(10_000_000, ge=1, description="Abort after this many steps (a runaway guard).")
+    individual_steps: bool = Field(
+        False,
+        description="Individual power-of-two block steps (each particle its own bin); false: one global step, "
+        "the smallest of all particles' criteria.",
+    )
+    limiter: bool = Field(
+        True,
+        description="Saitoh & Makino (2009) time-step limiter: neighbours differ by at most 2 bins, and "
+        "inactive neighbours of a particle with a much shorter step are woken up at once.",
+    )
 
     @field_validator("time_begin", "time_end", "courant", "max_step")
     @classmethod

@@ -89,6 +89,8 @@ class HydroSolver:
             balsara = np.ones_like(rho)
         state["balsara"][:] = balsara
         offsets, nb = neighbours_within(self._tree, h, targets, symmetric=True)
+        #: the force neighbour lists of the last call (the time-step limiter uses them)
+        self.last_neighbours = (np.asarray(targets, dtype=np.int64), offsets, nb)
         return sph_forces(pos, vel, mass, h, rho, entropy, state["f_gradh"], balsara, targets, offsets, nb,
                           ndim=self.ndim, box=self.box, periodic=self.periodic, gamma=gamma,
                           alpha=self.params.alpha_viscosity)

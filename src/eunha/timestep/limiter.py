@@ -1,0 +1,101 @@
+"""Saitoh & Makino (2009) time-step limiter on the integer timeline.
+
+Neighbouring gas particles may differ by at most ``MAX_BIN_DIFFERENCE = 2`` step powers (a factor of 4 in
+step length).  Two parts:
+
+1. an active particle's new bin is capped at ``min_j bin_j + 2`` over its neighbours (active ones with their
+   new bins, inactive ones with their current bins);
+2. an *inactive* neighbour whose bin exceeds ``bin_i + 2`` of an active particle i is **woken up at once**: its
+   current step is cut short so that it ends at the first tick after now that is a multiple of the allowed
+   step ``2**(bin_i + 2)``, and its first half kick is corrected to the length of the step it actually takes
+   (and its drift since the start of the step with it), so that over the shortened step the particle receives
+   exactly the kick ``(a_begin + a_end)/2 * dt_actual`` of a KDK step of that length.  (Saitoh & Makino 2009;
+   Durier & Dalla Vecchia 2012 show the kick correction is what keeps energy conservation.)
+
+Neighbour relations come from the CSR lists of the active particles (the force lists: j with
+``r_ij < max(h_i, h_j)``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["MAX_BIN_DIFFERENCE", "limit_active_bins", "wake_up_targets", "wake_up"]
+
+#: largest allowed difference of time bins between neighbours (factor 4 in step length)
+MAX_BIN_DIFFERENCE = 2
+
+
+@njit(cache=True)
+def limit_active_bins(targets, offsets, nb_idx, time_bin, is_active, new_bin, max_diff):
+    """Cap each active particle's new bin by its neighbours' bins + max_diff (two passes propagate it).
+
+    ``time_bin`` holds the current bins (used for inactive neighbours), ``new_bin`` (per target) the
+    criterion bins of the active particles; ``is_active`` flags active particles and ``slot`` maps a
+    particle to its target row.  Returns the capped ``new_bin`` (a copy).
+    """
+    n = time_bin.shape[0]
+    slot = np.full(n, -1, dtype=np.int64)
+    for t in range(targets.shape[0]):
+        slot[targets[t]] = t
+    out = new_bin.copy()
+    for _ in range(2):
+        for t in range(targets.shape[0]):
+            i = targets[t]
+            cap = out[t]
+            for q in range(offsets[t], offsets[t + 1]):
+                j = nb_idx[q]
+                if j == i:
+                    continue
+                bj = out[slot[j]] if is_active[j] else time_bin[j]
+                if bj + max_diff < cap:
+                    cap = bj + max_diff
+            out[t] = cap
+    return out
+
+
+@njit(cache=True)
+def wake_up_targets(targets, offsets, nb_idx, new_bin, is_active, time_bin, max_diff):
+    """Inactive particles that must be woken up and the bin they are allowed: -1 where none.
+
+    For each inactive neighbour j of an active particle i: allowed(j) = min_i new_bin_i + max_diff; j is
+    woken if time_bin_j > allowed(j).
+    """
+    n = time_bin.shape[0]
+    allowed = np.full(n, 127, dtype=np.int64)
+    for t in range(targets.shape[0]):
+        b = new_bin[t] + max_diff
+        for q in range(offsets[t], offsets[t + 1]):
+            j = nb_idx[q]
+            if not is_active[j] and b < allowed[j]:
+                allowed[j] = b
+    out = np.full(n, -1, dtype=np.int64)
+    for j in range(n):
+        if not is_active[j] and time_bin[j] > allowed[j]:
+            out[j] = allowed[j]
+    return out
+
+
+def wake_up(idx, allowed_bin, ti_now, dt_base, pos, vel, acc, entropy, dentropy_dt, ti_begin, ti_end,
+            time_bin, t_now: float, t_begin_of_step: np.ndarray) -> None:
+    """Cut the current steps of particles ``idx`` short (in place), correcting their half kick and drift.
+
+    The new end is the first tick after ``ti_now`` that is a multiple of ``2**allowed_bin``; the step
+    actually taken is ``L_new = ti_end_new - ti_begin``; the half kick done at the start of the step used
+    ``L_old / 2`` and becomes ``L_new / 2``; the position drifted since the start of the step with the old
+    half-step velocity is corrected by ``dv (t_now - t_begin)``.
+    """
+    if idx.size == 0:
+        return
+    step = np.int64(1) << allowed_bin.astype(np.int64)
+    new_end = (np.int64(ti_now) // step + 1) * step
+    new_end = np.minimum(new_end, ti_end[idx])
+    l_old = (ti_end[idx] - ti_begin[idx]).astype(np.float64) * dt_base
+    l_new = (new_end - ti_begin[idx]).astype(np.float64) * dt_base
+    dv = acc[idx] * (0.5 * (l_new - l_old))[:, None]
+    vel[idx] += dv
+    pos[idx] += dv * (t_now - t_begin_of_step)[:, None]
+    entropy[idx] += dentropy_dt[idx] * 0.5 * (l_new - l_old)
+    ti_end[idx] = new_end
+    time_bin[idx] = allowed_bin.astype(time_bin.dtype)
