@@ -20,8 +20,8 @@ a mapping with these keys or a 3-tuple.  The internal time unit is ``length / ve
 ``H0_internal = H0[s^-1] * length_in_cm / velocity_in_cm_per_s``.  With ``h_scaled_units=True``
 the unit system is taken to be written in ``h``-scaled units (lengths in e.g. Mpc/h with
 ``length_in_cm`` the value of the unscaled unit, GADGET's habit); then ``H0 = 100`` km/s/Mpc
-in those units and times come out in units of ``1/h`` times the internal unit.  Newton's
-constant in internal units is :func:`eunha.constants.gravitational_constant_internal`.
+and the internal time unit is really ``length_in_cm / (h velocity_in_cm_per_s)`` seconds
+(e.g. 0.978/h Gyr for kpc/h and km/s).  Newton's constant in internal units is :func:`eunha.constants.gravitational_constant_internal`.
 
 Comoving equations of motion: the paper's eqs. 5-8 and GADGET's drift/kick factors
 -----------------------------------------------------------------------------------
@@ -69,8 +69,7 @@ Linear growth (pressureless matter; radiation, if any, is smooth) in ``ln a``::
 the ``D2`` equation of Bouchet et al. (1995) and Scoccimarro (1998).  Solved with
 ``solve_ivp`` (DOP853, rtol 1e-12) from ``a_start`` (1e-7, or 1e-4 ``a_eq`` with radiation),
 started on the growing mode (``D1 = a``, ``D2 = -3/7 a^2`` in matter domination, with their
-first-order curvature corrections; with
-radiation the exact matter+radiation solution ``D1 = a + 2 a_eq / 3`` of Meszaros and the
+first-order curvature corrections; with radiation the exact matter+radiation solution ``D1 = a + 2 a_eq / 3`` of Meszaros and the
 power series of ``D2`` in ``a / a_eq`` that vanishes as ``a -> 0``), tabulated on a fine
 ``ln a`` grid and evaluated by cubic Hermite interpolation with the exact derivatives.
 Unnormalised ``D1 -> a`` at early times (matter domination); normalised ``D1(1) = 1``.  ``D2``
@@ -82,12 +81,12 @@ Omega_m^(6/11)``).
 
     x(q, a) = q - D1(a) grad_q phi1(q) + D2(a) grad_q phi2(q),
     lap_q phi1 = delta_lin(q)       (the linear density contrast for D1 = 1),
-    lap_q phi2 = sum_{i>j} [phi1_ii phi1_jj - (phi1_ij)^2],
+    lap_q phi2 = mu2(phi1) = sum_{i>j} [phi1_ii phi1_jj - (phi1_ij)^2],
     a dx/dt   = a H(a) [-f1 D1 grad phi1 + f2 D2 grad phi2]          (peculiar velocity),
 
 so that ``grad_q . Psi2 = D2 mu2(phi1)`` solves the second-order Lagrangian equation with the
-source above, and the Eulerian density to second order is
-``delta = D1 delta_lin + D1^2 delta_lin^2 - (D1^2 + D2) mu2``.
+source above, and the density to second order (``1/det(I + dPsi/dq) - 1``, evaluated at
+the Lagrangian position ``q``) is ``delta = D1 delta_lin + D1^2 delta_lin^2 - (D1^2 + D2) mu2``.
 
 References: Heath (1977) integral for ``D1``; Bouchet et al. 1995, A&A 296, 575; Scoccimarro
 1998, MNRAS 299, 1097; Springel 2005 (GADGET-2) for canonical momenta.
