@@ -40,7 +40,42 @@ def _riemann(params, summary) -> dict:
     return results
 
 
-POST_RUN = {"riemann": _riemann}
+def sedov_energy(params) -> float:
+    """The blast energy of a Sedov set-up (given, or from the injection temperature)."""
+    ic = params.InitialConditions
+    if ic.energy is not None:
+        return ic.energy
+    from ..ics.problems.sedov import specific_energy_from_temperature
+    import numpy as np
+
+    box = np.prod(params.Run.box_vector())
+    mass = ic.density * box / ic.particles_per_side**3
+    u = specific_energy_from_temperature(ic.blast_temperature_K, ic.mean_molecular_weight, params.Hydro.gamma,
+                                         params.Units)
+    return ic.inject_particles * mass * u
+
+
+def _sedov(params, summary) -> dict:
+    from .sedov_check import plot_sedov, sedov_metrics
+
+    ic = params.InitialConditions
+    E = sedov_energy(params)
+    results = {}
+    for s in summary.snapshots:
+        m = sedov_metrics(s, E, ic.density, params.Hydro.gamma)
+        results[s.name] = m
+        log.info("%s: t = %g  R_peak = %.4f  R_exact = %.4f  error %+.2f%%  L1(rho, r < 1.2 R) = %.4f  "
+                 "rho_peak = %.3f (exact %.3f)", s.name, m["time"], m["R_peak"], m["R_exact"],
+                 100 * m["shock_radius_error"], m["L1_rho_inside_1.2R"], m["rho_peak"], m["rho_peak_exact"])
+    if summary.snapshots:
+        fig = plot_sedov({params.Run.name: summary.snapshots[-1]}, E, ic.density, params.Hydro.gamma,
+                         summary.output_dir / "sedov.png")
+        log.info("figure: %s", fig)
+    log.info("energy conservation: |dE/E| = %.2e", summary.energy_relative_error)
+    return results
+
+
+POST_RUN = {"riemann": _riemann, "sedov": _sedov}
 
 
 def post_run(params, summary) -> dict | None:

@@ -115,7 +115,7 @@ def _format_loc(loc: tuple) -> str:
             parts.append(f"[{item}]")
         else:
             # discriminated unions add the tag ('riemann') to the location: drop it
-            if parts and item in ("riemann", "file") and not parts[-1].startswith("["):
+            if parts and item in ("riemann", "sedov", "file") and not parts[-1].startswith("["):
                 continue
             parts.append(("." if parts else "") + str(item))
     return "".join(parts)

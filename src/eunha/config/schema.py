@@ -27,6 +27,7 @@ __all__ = [
     "RiemannICs",
     "FileICs",
     "FluidState",
+    "SedovICs",
 ]
 
 
@@ -131,7 +132,37 @@ class FileICs(_Section):
     path: str = Field(..., description="Path of the HDF5 initial-condition file (relative to the parameter file).")
 
 
-InitialConditions = Annotated[Union[RiemannICs, FileICs], Field(discriminator="type")]
+class SedovICs(_Section):
+    """Built-in 3D Sedov-Taylor blast (paper section 6.3): uniform cold gas, energy in the central particle(s).
+
+    Particles on a cubic lattice of ``particles_per_side**3`` cells (cell-centred) filling the periodic box.
+    The blast energy is given either directly (``energy``, internal units) or as the temperature of the
+    injection particles (``blast_temperature_K``, the paper's 1e6 K); the ambient gas has ``pressure`` or
+    ``temperature_K``. Temperatures use ``mean_molecular_weight`` and the proton mass (u = k T / ((gamma-1) mu m_p)).
+    """
+
+    type: Literal["sedov"] = "sedov"
+    particles_per_side: int = Field(64, ge=4, le=2048, description="Lattice particles per box side.")
+    density: float = Field(1.0, gt=0, description="Ambient density (internal units).")
+    energy: float | None = Field(1.0, gt=0, description="Blast energy (internal units); null to use blast_temperature_K.")
+    blast_temperature_K: float | None = Field(None, gt=0, description="Temperature of the injection particles (K).")
+    inject_particles: int = Field(
+        8, ge=1, le=1000, description="Number of particles nearest to the box centre that share the energy."
+    )
+    pressure: float | None = Field(1e-6, ge=0, description="Ambient pressure (internal units); null to use temperature_K.")
+    temperature_K: float | None = Field(None, gt=0, description="Ambient temperature (K).")
+    mean_molecular_weight: float = Field(0.59, gt=0, description="mu for temperature conversions.")
+
+    @model_validator(mode="after")
+    def _either(self):
+        if (self.energy is None) == (self.blast_temperature_K is None):
+            raise ValueError("give exactly one of energy and blast_temperature_K")
+        if (self.pressure is None) == (self.temperature_K is None):
+            raise ValueError("give exactly one of pressure and temperature_K")
+        return self
+
+
+InitialConditions = Annotated[Union[RiemannICs, SedovICs, FileICs], Field(discriminator="type")]
 
 
 class HydroSection(_Section):
@@ -252,6 +283,8 @@ class Parameters(_Section):
                     f"Output.times: {t} lies outside [time_begin, time_end] = [{ti.time_begin}, {ti.time_end}]"
                 )
         ic = self.InitialConditions
+        if isinstance(ic, SedovICs) and self.Run.dimension != 3:
+            raise ValueError("InitialConditions.type sedov needs Run.dimension = 3")
         if isinstance(ic, RiemannICs):
             if self.Run.dimension != 1:
                 raise ValueError("InitialConditions.type riemann needs Run.dimension = 1")
