@@ -218,6 +218,7 @@ def pair_test(ng=32, ndir=8, nsep=60, fig=True):
     rad = np.empty((ndir, nsep))
     tan = np.empty((ndir, nsep))
     mag = np.empty((ndir, nsep))
+    mag_ref = np.empty((ndir, nsep))
     for i in range(ndir):
         v = rng.normal(size=3)
         v /= np.linalg.norm(v)
@@ -232,6 +233,7 @@ def pair_test(ng=32, ndir=8, nsep=60, fig=True):
             rad[i, j] = abs(diff @ v) / gn
             tan[i, j] = np.linalg.norm(diff - (diff @ v) * v) / gn
             mag[i, j] = np.linalg.norm(a[0]) * s**2  # |F| / F_Newton
+            mag_ref[i, j] = gn * s**2
     worst = np.sqrt(rad**2 + tan**2).max()
     if fig:
         import matplotlib
@@ -244,11 +246,12 @@ def pair_test(ng=32, ndir=8, nsep=60, fig=True):
         fig_, axs = plt.subplots(2, 1, figsize=(6, 7), sharex=True)
         x = seps * ng / L
         for i in range(ndir):
-            axs[0].plot(x, mag[i], ".", ms=3, color="C0", alpha=0.6)
+            axs[0].plot(x, mag_ref[i], "-", lw=0.8, color="k", alpha=0.5)
+            axs[0].plot(x, mag[i], ".", ms=3, color="C0", alpha=0.7)
             axs[1].semilogy(x, rad[i] + 1e-12, ".", ms=3, color="C1", alpha=0.6)
             axs[1].semilogy(x, tan[i] + 1e-12, "x", ms=3, color="C2", alpha=0.6)
-        _, gref = ewald_sum(seps[:, None] * np.array([[1.0, 0, 0]]), L)
-        axs[0].plot(x, np.abs(gref[:, 0]) * seps**2, "k-", lw=1, label="Ewald (x axis)")
+        axs[0].plot([], [], "k-", lw=0.8, label="Ewald (each direction)")
+        axs[0].plot([], [], ".", color="C0", label="TreePM")
         axs[0].set_ylabel(r"$|F| / (G m^2 / r^2)$")
         axs[0].legend()
         axs[1].axhline(1e-2, color="k", ls="--", lw=1, label="1%")
@@ -266,6 +269,64 @@ def pair_test(ng=32, ndir=8, nsep=60, fig=True):
         fig_.tight_layout()
         fig_.savefig(out / "treepm_pair_test.png", dpi=110)
     return worst, seps, rad, tan
+
+
+def target(repeat):
+    """Issue-3 target: full TreePM on 64^3 periodic particles, 1 and 2 threads, min/median."""
+    rng = np.random.default_rng(4)
+    n = 64**3
+    L = 1.0
+    rows = []
+    for name in ("uniform", "clumps"):
+        pos = rng.uniform(0, L, (n, 3)) if name == "uniform" else clumps(n, rng)
+        m = np.full(n, 1.0 / n)
+        eps = 0.02 * L / 64
+        tg = rng.choice(n, N_REF_TARGETS, replace=False)
+        ref, _ = ewald_summation(pos, m, L, eps, targets=tg)
+        for th in (0.5, 0.7):
+            for nthr in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+                numba.set_num_threads(nthr)
+                accelerations(pos, m, eps, box_size=L, theta=th)
+                ts = []
+                for _ in range(repeat):
+                    st = {}
+                    t0 = time.perf_counter()
+                    a = accelerations(pos, m, eps, box_size=L, theta=th, stats=st)
+                    ts.append(time.perf_counter() - t0)
+                _, _, rms = err_stats(a[tg], ref)
+                tmin, tmed = min(ts), float(np.median(ts))
+                rows.append(
+                    [
+                        name,
+                        th,
+                        nthr,
+                        f"{rms:.1e}",
+                        f"{tmin:.3f}",
+                        f"{tmed:.3f}",
+                        f"{n / (tmin * nthr):.2e}",
+                        f"{n / (tmed * nthr):.2e}",
+                        f"{os.getloadavg()[0]:.1f}",
+                    ]
+                )
+                print(rows[-1], flush=True)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    print("\n### Target: TreePM, 64^3 particles, 128^3 mesh\n")
+    print(
+        table(
+            [
+                "distribution",
+                "theta",
+                "threads",
+                "rms err",
+                "min time [s]",
+                "median time [s]",
+                "particles/s/core (min)",
+                "particles/s/core (median)",
+                "load avg",
+            ],
+            rows,
+        )
+    )
 
 
 def warm_start():
@@ -295,7 +356,16 @@ def main():
     ap.add_argument("--quick", action="store_true", help="1e4 particles only")
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--no-pytreegrav", action="store_true")
+    ap.add_argument("--target", action="store_true", help="only the 64^3 TreePM target")
+    ap.add_argument("--pair", action="store_true", help="only the pair test and its figure")
     args = ap.parse_args()
+    if args.pair:
+        worst, *_ = pair_test()
+        print(f"pair test (32^3 mesh, 0.1 cell - L/2, 8 directions): worst {worst:.2e}")
+        return
+    if args.target:
+        target(max(args.repeat, 3))
+        return
 
     print(f"numba threads: {numba.get_num_threads()}, layer after first call shown below")
     sizes = [10**4] if args.quick else [10**4, 10**5] + ([10**6] if args.big else [])

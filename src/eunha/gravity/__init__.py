@@ -164,10 +164,12 @@ def accelerations(
     """Gravitational accelerations ``a_i = -grad phi(x_i)`` by tree (isolated) or TreePM.
 
     Accuracy at the defaults (relative force error ``|a - a_ref| / |a_ref|``, measured in
-    ``tests/consistency`` and ``benchmarks/GRAVITY_RESULTS.md``): isolated Plummer sphere and
-    Hernquist halo of 1e4-1e5 particles against direct summation, median ~4e-4 and 99th
-    percentile ~2e-3; periodic clustered (Plummer clumps) 32^3 box against Ewald, rms ~1e-3;
-    the two-particle force within 0.4% of Ewald from 0.1 cell to L/2.
+    ``tests/consistency`` and ``benchmarks/GRAVITY_RESULTS.md``): isolated Plummer sphere,
+    Hernquist halo and uniform cube of 1e4-1e5 particles against direct summation: median
+    1-2e-4, 99th percentile 0.4-1.2e-3; periodic boxes against Ewald summation: rms 5e-4
+    (Plummer clumps) and 1.5e-3 (uniform random, the hardest case: small net forces), 99th
+    percentile 1.5e-3 and 5e-3; the two-particle force within 0.4% of Ewald from 0.1 cell to
+    L/2.  Cost and accuracy scale with ``theta`` (see the tables there).
     """
     acc, _ = evaluate(
         positions,
@@ -224,8 +226,8 @@ def potential(
     Isolated: ``phi_i = -G sum_{j != i} m_j psi(r_ij)`` (self term excluded).  Periodic: the
     Ewald potential (zero mean over the box) plus the self-image term ``-G m_i c`` with
     ``c = -2.8373 / L`` (so that ``0.5 sum m_i phi_i`` is the total energy).  Accuracy at the
-    defaults: isolated median relative error ~3e-5; periodic errors ~1e-3 of the potential's
-    spread.  Returns (N,) or (n_active,) float64 (see ``active``).
+    defaults: isolated median relative error 1.5e-5; periodic: the error's spread is 2.4e-4 of
+    the potential's spread (plus a constant offset of the same order).  Returns (N,) or (n_active,) float64 (see ``active``).
     """
     _, pot = evaluate(
         positions,
