@@ -120,9 +120,11 @@ def isolated(sizes, repeat, thetas, with_ptg):
             tg = rng.choice(n, min(N_REF_TARGETS, n), replace=False)
             ref, _ = direct_summation(pos, m, eps, targets=tg)
             ours = []
-            for th in thetas:
+            big = n >= 10**6
+            rep = 1 if big else repeat
+            for th in (0.5, 0.7, 0.9, 1.0) if big else thetas:
                 st = {}
-                t, a = timed(repeat, accelerations, pos, m, eps, theta=th, stats=st)
+                t, a = timed(rep, accelerations, pos, m, eps, theta=th, stats=st)
                 med, p99, _ = err_stats(a[tg], ref)
                 ours.append((th, t, med, p99))
                 rows.append(
@@ -135,43 +137,48 @@ def isolated(sizes, repeat, thetas, with_ptg):
                         f"{t:.3f}",
                         f"{rate(n, t):.2e}",
                         f"{st['interactions_mean']:.0f}",
+                        f"{os.getloadavg()[0]:.1f}",
                     ]
                 )
                 print(rows[-1], flush=True)
             if not with_ptg:
                 continue
             h = np.full(n, 2.8 * eps)  # pytreegrav takes the spline support radius
-            for quad in (False, True):
-                for th in (0.5, 0.7, 1.0):
-                    t, a = timed(
-                        repeat,
-                        pytreegrav.Accel,
-                        pos,
-                        m,
-                        h,
-                        theta=th,
-                        parallel=True,
-                        quadrupole=quad,
-                    )
-                    med, p99, _ = err_stats(a[tg], ref)
-                    # our fastest setting at least as accurate (median and 99th percentile)
-                    ok = [o for o in ours if o[2] <= med and o[3] <= p99]
-                    best = min(ok, key=lambda o: o[1]) if ok else None
-                    cmp_rows.append(
-                        [
-                            name,
-                            n,
-                            f"{'quad' if quad else 'mono'} {th}",
-                            f"{med:.1e}",
-                            f"{p99:.1e}",
-                            f"{t:.3f}",
-                            f"{best[0]}" if best else "-",
-                            f"{best[2]:.1e}" if best else "-",
-                            f"{best[1]:.3f}" if best else "-",
-                            f"{t / best[1]:.2f}" if best else "-",
-                        ]
-                    )
-                    print(cmp_rows[-1], flush=True)
+            ptg_cfg = (
+                ((False, 0.7), (False, 1.0), (True, 0.7))
+                if big
+                else [(q, t) for q in (False, True) for t in (0.5, 0.7, 1.0)]
+            )
+            for quad, th in ptg_cfg:
+                t, a = timed(
+                    rep,
+                    pytreegrav.Accel,
+                    pos,
+                    m,
+                    h,
+                    theta=th,
+                    parallel=True,
+                    quadrupole=quad,
+                )
+                med, p99, _ = err_stats(a[tg], ref)
+                # our fastest setting at least as accurate (median and 99th percentile)
+                ok = [o for o in ours if o[2] <= med and o[3] <= p99]
+                best = min(ok, key=lambda o: o[1]) if ok else None
+                cmp_rows.append(
+                    [
+                        name,
+                        n,
+                        f"{'quad' if quad else 'mono'} {th}",
+                        f"{med:.1e}",
+                        f"{p99:.1e}",
+                        f"{t:.3f}",
+                        f"{best[0]}" if best else "-",
+                        f"{best[2]:.1e}" if best else "-",
+                        f"{best[1]:.3f}" if best else "-",
+                        f"{t / best[1]:.2f}" if best else "-",
+                    ]
+                )
+                print(cmp_rows[-1], flush=True)
     return rows, cmp_rows
 
 
@@ -204,6 +211,7 @@ def periodic(cases, repeat, thetas):
                     f"{st['t_walk']:.3f}",
                     f"{st['t_pm']:.3f}",
                     f"{st['t_tree'] + st['t_moments']:.3f}",
+                    f"{os.getloadavg()[0]:.1f}",
                 ]
             )
             print(rows[-1], flush=True)
@@ -397,6 +405,7 @@ def main():
                 "time [s]",
                 "particles/s/core",
                 "interactions/particle",
+                "load avg",
             ],
             rows,
         )
@@ -443,6 +452,7 @@ def main():
                 "walk [s]",
                 "PM [s]",
                 "tree+moments [s]",
+                "load avg",
             ],
             prow,
         )

@@ -218,7 +218,7 @@ def _flush(
                 ay[i] += c1 * dy + d2 * qy
                 az[i] += c1 * dz + d2 * qz
                 ph[i] -= m * psi + 0.5 * (d2 * dsd + d1 * tr)
-        else:
+        elif want_pot:
             for i in range(nt):
                 dx = tx[i] - mx
                 dy = ty[i] - my
@@ -238,6 +238,25 @@ def _flush(
                 ay[i] += c1 * dy + d2 * qy
                 az[i] += c1 * dz + d2 * qz
                 ph[i] -= m * ir + 0.5 * (d2 * dsd + d1 * tr)
+        else:  # the same without the potential (saves its load/store)
+            for i in range(nt):
+                dx = tx[i] - mx
+                dy = ty[i] - my
+                dz = tz[i] - mz
+                r2 = dx * dx + dy * dy + dz * dz
+                ir = 1.0 / math.sqrt(r2)
+                ir2 = ir * ir
+                d1 = -ir * ir2
+                d2 = -3.0 * d1 * ir2
+                d3 = -5.0 * d2 * ir2
+                qx = sxx * dx + sxy * dy + sxz * dz
+                qy = sxy * dx + syy * dy + syz * dz
+                qz = sxz * dx + syz * dy + szz * dz
+                dsd = qx * dx + qy * dy + qz * dz
+                c1 = m * d1 + 0.5 * (d3 * dsd + d2 * tr)
+                ax[i] += c1 * dx + d2 * qx
+                ay[i] += c1 * dy + d2 * qy
+                az[i] += c1 * dz + d2 * qz
     # --- far leaves: every pair beyond the softening, nearest images already chosen --------
     for q in range(nf):
         leaf = flist[q]
@@ -277,7 +296,7 @@ def _flush(
                     ax[i] -= f * dx
                     ay[i] -= f * dy
                     az[i] -= f * dz
-            else:
+            elif want_pot:
                 for i in range(nt):
                     dx = tx[i] - xs
                     dy = ty[i] - ys
@@ -290,6 +309,17 @@ def _flush(
                     ay[i] -= f * dy
                     az[i] -= f * dz
                     ph[i] -= mir
+            else:
+                for i in range(nt):
+                    dx = tx[i] - xs
+                    dy = ty[i] - ys
+                    dz = tz[i] - zs
+                    r2 = dx * dx + dy * dy + dz * dz
+                    ir = 1.0 / math.sqrt(r2)
+                    f = m * ir * ir * ir
+                    ax[i] -= f * dx
+                    ay[i] -= f * dy
+                    az[i] -= f * dz
     # --- near leaves: one image for the whole group (entries >= 0) -----------------------
     # Pairs beyond the softening are summed in a vectorised loop (masked); pairs inside it, and
     # the self pairs, are counted there and then done by a scalar pass with the exact kernel.
