@@ -1,23 +1,24 @@
-"""The Simulation object: composes ICs, hydro, timeline and output; ``run()`` reads like the algorithm.
+"""The Simulation object: composes ICs, hydro, gravity, timeline and output; ``run()`` reads like the algorithm.
 
 Main loop (GADGET-4's ``sim::run`` is the model; each line is a call into one module)::
 
     initialise: densities and forces at t_begin, first steps, first half kick
     while not timeline.done():
-        t_next = timeline.next_sync_point()
-        output.write_between(t_now, t_next)      # snapshots at times strictly inside the step (predicted)
-        drift all particles to t_next
-        active = timeline.active_at(t_next)
-        predict v, A to t_next; tree; densities; hydro forces for the active particles
+        t_next = earliest end of a step               # integer timeline, power-of-two bins
+        snapshots at times strictly inside (t_now, t_next): predicted state
+        drift every particle to t_next
+        active = particles whose step ends at t_next
+        predict v, A of all particles to t_next
+        gas: tree, densities (active), hydro forces (active)
+        gravity: tree / TreePM accelerations of the active particles, plus external terms
         second half kick (active)
-        output.write_at(t_next); diagnostics (energy at full sync points)
-        new steps for the active particles (Courant criterion, eq. 27)
+        snapshots at t_next; energy diagnostics at full sync points
+        new steps (Courant, gravity criteria; global or individual; Saitoh-Makino limiter with wake-ups)
         first half kick (active)
 
-This issue's integrator uses one global step for all particles (every particle is active at every sync point),
-but all of the machinery (per-particle bins, ``ti_begin``, prediction of inactive particles, kicks of an
-``active`` subset) is already the individual-block-step one, so block steps slot in by changing how
-``assign_steps`` picks bins.
+Particle types: ``gas`` (hydro + gravity), ``dm`` and ``stars`` (gravity only).  All types share the timeline.
+With ``TimeIntegration.individual_steps: false`` every particle gets the smallest step of all, so every particle
+is active at every sync point; the same code does individual block steps.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from .hydro.solver import SCHEMES
 from .ics import make_initial_conditions
 from .integrator import drift_positions, kick, predict, wrap_periodic
 from .io.snapshot import write_snapshot
-from .io.snapshot_fields import gas_datasets
+from .io.snapshot_fields import gas_datasets, nbody_datasets
 from .particles import PART_TYPE, ParticleSet
 from .timestep.limiter import MAX_BIN_DIFFERENCE, limit_active_bins, wake_up, wake_up_targets
 from .timestep.timeline import Timeline
@@ -44,6 +45,9 @@ from .timestep.timeline import Timeline
 __all__ = ["Simulation", "RunSummary", "RunError"]
 
 log = logging.getLogger(__name__)
+
+#: particle kinds in snapshot / gravity order
+KINDS = ("gas", "dm", "stars")
 
 
 class RunError(Exception):
@@ -67,7 +71,7 @@ class RunSummary:
         return abs(self.energy_final - self.energy_initial) / abs(self.energy_initial)
 
 
-_PHASES = ("tree", "density", "force", "kick_drift", "io")
+_PHASES = ("tree", "density", "force", "gravity", "kick_drift", "io")
 
 
 class Simulation:
@@ -87,29 +91,38 @@ class Simulation:
         self.output_dir = Path(output_dir)
         self.ndim = run.dimension
         self.box = np.asarray(run.box_vector(), dtype=np.float64)
-        self.box[self.ndim:] = 0.0 if not run.periodic else self.box[self.ndim:]
         self.periodic = run.periodic
         ti = params.TimeIntegration
         self.timeline = Timeline(ti.time_begin, ti.time_end, ti.max_level, ti.max_step)
-        self.particles: dict[str, ParticleSet] = make_initial_conditions(params)
+        parts = make_initial_conditions(params)
+        self.particles: dict[str, ParticleSet] = {k: parts[k] for k in KINDS if k in parts and parts[k].n > 0}
+        if not self.particles:
+            raise RunError("the initial conditions contain no particles")
         self._check_particles()
         self.gas = self.particles.get("gas")
-        if any(k != "gas" for k in self.particles):
-            raise RunError("only gas particles are supported by this version (no gravity solver in runs yet)")
-        if self.gas is None:
-            raise RunError("the initial conditions contain no gas particles")
-        if params.Gravity.enabled:
-            raise RunError("Gravity.enabled: self-gravity in runs is not available in this version yet")
-        self.hydro = SCHEMES[params.Hydro.scheme](params.Hydro, self.ndim, self.box, self.periodic)
+        self.hydro = None
+        if self.gas is not None and params.Hydro.enabled:
+            self.hydro = SCHEMES[params.Hydro.scheme](params.Hydro, self.ndim, self.box, self.periodic)
+        self.gravity = None
+        if params.Gravity.enabled or params.Gravity.external:
+            from .gravity.runner import GravitySolver
+
+            self.gravity = GravitySolver(params, self.box if self.periodic else None)
+            if params.Gravity.enabled and params.Gravity.softening == 0 and params.Gravity.eta_velocity > 0:
+                raise RunError("Gravity.eta_velocity needs Gravity.softening > 0 (dt = eta eps / |v|)")
+        if self.gas is None and not params.Gravity.enabled:
+            raise RunError("nothing to compute: no gas particles and Gravity.enabled is false")
         self.step_count = 0
         self.snapshot_count = 0
         self.snapshots: list[Path] = []
         self._pending_outputs = sorted(set(params.Output.times) | {ti.time_end})
         self.phase_time = dict.fromkeys(_PHASES, 0.0)
         self.energy_initial = None
-        self.woken_total = 0
         self.energy_last = None
+        self.woken_total = 0
+        self.particle_updates = 0
         self._step_log = None
+        self._wall_start = _time.perf_counter()
 
     # ------------------------------------------------------------------------------------------------
     def _check_particles(self) -> None:
@@ -137,7 +150,8 @@ class Simulation:
             raise RunError(f"output directory {self.output_dir}: not writable ({exc.strerror or exc})") from None
         (self.output_dir / "used_parameters.yml").write_text(dump_parameters(self.params))
         self._step_log = open(self.output_dir / "timesteps.txt", "w")
-        self._step_log.write("# step time dt n_active E_kin E_int E_tot " + " ".join(f"wall_{p}" for p in _PHASES) + "\n")
+        self._step_log.write("# step time dt n_active E_kin E_int E_pot E_tot "
+                             + " ".join(f"wall_{p}" for p in _PHASES) + "\n")
 
     # -- physics pieces -------------------------------------------------------------------------------
     def _t_mid(self, ps: ParticleSet) -> np.ndarray:
@@ -146,27 +160,27 @@ class Simulation:
         return tl.t_begin + 0.5 * (ps.ti_begin + ps.ti_end).astype(np.float64) * tl.dt_base
 
     def _predicted_sph_state(self, t: float, active: np.ndarray) -> dict[str, np.ndarray]:
-        """h and rho of every gas particle at time t: exact for the active ones (recomputed), predicted from
-        their last density estimate (at the start of their step) with the velocity divergence for the rest:
-        rho(t) = rho exp(-div v dt), h(t) = h exp(div v dt / ndim) (GADGET-2's prediction)."""
+        """h and rho of every gas particle at time t: from the last density estimate (at the start of the
+        particle's step) predicted with the velocity divergence, rho(t) = rho exp(-div v dt),
+        h(t) = h exp(div v dt / ndim) (GADGET-2's prediction); the caller overwrites the active ones."""
         gas = self.gas
         state = {k: gas.data[k] for k in ("f_gradh", "div_v", "curl_v", "balsara")}
         if active.size == gas.n:
             state["h"] = gas.h
             state["rho"] = gas.rho
             return state
-        dt = t - self.timeline.time(0) - gas.ti_begin.astype(np.float64) * self.timeline.dt_base
+        dt = t - self.timeline.t_begin - gas.ti_begin.astype(np.float64) * self.timeline.dt_base
         state["rho"] = gas.rho * np.exp(-gas.div_v * dt)
         state["h"] = gas.h * np.exp(gas.div_v * dt / self.ndim)
         return state
 
-    def _hydro_update(self, t: float, pos, vel_pred, entropy_pred, active) -> None:
-        """Tree, densities (active particles) and hydro forces (active particles) at time t."""
+    def _hydro_update(self, t: float, vel_pred, entropy_pred, active) -> None:
+        """Tree, densities (active gas) and hydro accelerations (active gas) at time t, into gas.acc."""
         gas = self.gas
         t0 = _time.perf_counter()
-        self.hydro.build(pos)
+        self.hydro.build(gas.pos)
         t1 = _time.perf_counter()
-        self.hydro.density(pos, vel_pred, gas.mass, active, gas.data)
+        self.hydro.density(gas.pos, vel_pred, gas.mass, active, gas.data)
         if gas.pending_internal_energy is not None:
             g = self.params.Hydro.gamma
             entropy_pred[:] = (g - 1.0) * gas.pending_internal_energy / gas.rho ** (g - 1.0)
@@ -176,7 +190,7 @@ class Simulation:
         state = self._predicted_sph_state(t, active)
         state["h"][active] = gas.h[active]
         state["rho"][active] = gas.rho[active]
-        res = self.hydro.forces(pos, vel_pred, gas.mass, entropy_pred, state, active)
+        res = self.hydro.forces(gas.pos, vel_pred, gas.mass, entropy_pred, state, active)
         t3 = _time.perf_counter()
         gas.acc[active] = res["acc"]
         gas.dentropy_dt[active] = res["dentropy_dt"]
@@ -184,72 +198,139 @@ class Simulation:
         self.phase_time["tree"] += t1 - t0
         self.phase_time["density"] += t2 - t1
         self.phase_time["force"] += t3 - t2
+
+    def _gravity_update(self, active: dict[str, np.ndarray], want_potential: bool) -> float:
+        """Add gravitational accelerations of the active particles of every type; returns E_pot if asked."""
+        t0 = _time.perf_counter()
+        epot = self.gravity.accelerate(self.particles, active, want_potential)
+        self.phase_time["gravity"] += _time.perf_counter() - t0
+        return epot
+
+    def _forces(self, t: float, active: dict[str, np.ndarray], vel_pred: dict, entropy_pred) -> float:
+        """All accelerations of the active particles at time t (acc is overwritten); returns E_pot at full sync."""
+        for kind, ps in self.particles.items():
+            if kind != "gas" or self.hydro is None:
+                ps.acc[active[kind]] = 0.0
+        if self.hydro is not None and active["gas"].size:
+            self._hydro_update(t, vel_pred["gas"], entropy_pred, active["gas"])
+        epot = np.nan
+        if self.gravity is not None:
+            full = all(active[k].size == ps.n for k, ps in self.particles.items())
+            epot = self._gravity_update(active, want_potential=full)
         self._check_finite(active)
+        return epot
 
     def _check_finite(self, active) -> None:
-        gas = self.gas
-        for name in ("acc", "dentropy_dt", "rho", "h"):
-            arr = gas.data[name][active]
-            ok = np.isfinite(arr) if arr.ndim == 1 else np.all(np.isfinite(arr), axis=1)
-            if not np.all(ok):
-                bad = active[np.flatnonzero(~ok)[0]]
-                raise RunError(
-                    f"non-finite {name} for gas particle ID {gas.ids[bad]} at step {self.step_count} "
-                    f"(t = {self.timeline.time(self.timeline.ti_current):.6g})"
-                )
+        t = self.timeline.time(self.timeline.ti_current)
+        for kind, ps in self.particles.items():
+            names = ("acc", "dentropy_dt", "rho", "h") if kind == "gas" and self.hydro is not None else ("acc",)
+            for name in names:
+                arr = ps.data[name][active[kind]]
+                ok = np.isfinite(arr) if arr.ndim == 1 else np.all(np.isfinite(arr), axis=1)
+                if not np.all(ok):
+                    bad = active[kind][np.flatnonzero(~ok)[0]]
+                    raise RunError(f"non-finite {name} for {kind} particle ID {ps.ids[bad]} at step "
+                                   f"{self.step_count} (t = {t:.6g})")
 
-    def _assign_steps(self, active: np.ndarray, ti_now) -> None:
+    def _criterion_steps(self, kind: str, idx: np.ndarray) -> np.ndarray:
+        """Largest acceptable step of each particle ``idx`` of ``kind``: Courant (eq. 27) for gas, the
+        acceleration criterion eta_a sqrt(eps/|a|) and eq. 26 eta_v eps/|v| with gravity, max_step for all."""
+        ps = self.particles[kind]
+        tl = self.timeline
+        dt = np.full(idx.size, tl.step_length(tl.max_bin))
+        if kind == "gas" and self.hydro is not None:
+            dt = np.minimum(dt, self.hydro.courant_steps(ps.h[idx], ps.vsig[idx],
+                                                         self.params.TimeIntegration.courant))
+        g = self.params.Gravity
+        if g.enabled and g.softening > 0:
+            amag = np.sqrt(np.sum(ps.acc[idx] ** 2, axis=1))
+            with np.errstate(divide="ignore"):
+                dt = np.minimum(dt, np.where(amag > 0, g.eta_acceleration * np.sqrt(g.softening / amag), np.inf))
+                if g.eta_velocity > 0:
+                    vmag = np.sqrt(np.sum(ps.vel[idx] ** 2, axis=1))
+                    dt = np.minimum(dt, np.where(vmag > 0, g.eta_velocity * g.softening / vmag, np.inf))
+        return dt
+
+    def _assign_steps(self, active: dict[str, np.ndarray], ti_now) -> None:
         """New steps for the active particles (they start at ``ti_now``).
 
-        Criterion: the Courant step (eq. 27) capped by ``max_step``; with ``individual_steps`` each particle
-        gets the largest allowed power-of-two bin below its own step (eq. 29), otherwise all get the
-        smallest one.  With ``limiter`` the Saitoh & Makino (2009) limiter then caps active bins at their
-        neighbours' + 2 and wakes up inactive neighbours whose bins are more than 2 above.
+        With ``individual_steps`` each particle gets the largest power-of-two bin below its own criterion
+        (eq. 29), otherwise all get the smallest one.  With ``limiter`` the Saitoh & Makino (2009) limiter caps
+        active gas bins at their neighbours' + 2 and wakes up inactive gas neighbours more than 2 bins above.
         """
-        gas = self.gas
         tl = self.timeline
         ti = self.params.TimeIntegration
-        dt = self.hydro.courant_steps(gas.h[active], gas.vsig[active], ti.courant)
-        dt = np.minimum(dt, tl.step_length(tl.max_bin))
+        dts = {k: self._criterion_steps(k, active[k]) for k in self.particles}
         if not ti.individual_steps:
-            dt = np.full(active.size, np.min(dt) if dt.size else np.inf)
-        bins = tl.assign_bins(dt, ti_now).astype(np.int64)
-        if ti.individual_steps and ti.limiter and active.size:
-            targets, offsets, nb = self.hydro.last_neighbours
-            if not np.array_equal(targets, active):
-                raise RuntimeError("internal: limiter needs the neighbour lists of the active particles")
-            is_active = np.zeros(gas.n, dtype=np.bool_)
-            is_active[active] = True
-            tb = gas.time_bin.astype(np.int64)
-            bins = limit_active_bins(active, offsets, nb, tb, is_active, bins, MAX_BIN_DIFFERENCE)
-            # the capped bins must still be aligned with ti_now: only ever lowered, so they are
-            allowed = wake_up_targets(active, offsets, nb, bins, is_active, tb, MAX_BIN_DIFFERENCE)
-            woken = np.flatnonzero(allowed >= 0)
-            if woken.size:
-                t_start = tl.t_begin + gas.ti_begin[woken].astype(np.float64) * tl.dt_base
-                wake_up(woken, allowed[woken], ti_now, tl.dt_base, gas.pos, gas.vel, gas.acc, gas.entropy,
-                        gas.dentropy_dt, gas.ti_begin, gas.ti_end, gas.time_bin, tl.time(ti_now), t_start)
-                self.woken_total += woken.size
-        gas.time_bin[active] = bins
-        gas.ti_begin[active] = ti_now
-        gas.ti_end[active] = ti_now + (np.int64(1) << bins)
+            dt_min = min((np.min(d) for d in dts.values() if d.size), default=np.inf)
+            dts = {k: np.full(d.size, dt_min) for k, d in dts.items()}
+        for kind, ps in self.particles.items():
+            act = active[kind]
+            if act.size == 0:
+                continue
+            bins = tl.assign_bins(dts[kind], ti_now).astype(np.int64)
+            if kind == "gas" and self.hydro is not None and ti.individual_steps and ti.limiter:
+                bins = self._limit(act, bins, ti_now)
+            ps.time_bin[act] = bins
+            ps.ti_begin[act] = ti_now
+            ps.ti_end[act] = ti_now + (np.int64(1) << bins)
 
-    def _energy(self) -> tuple[float, float]:
+    def _limit(self, act: np.ndarray, bins: np.ndarray, ti_now) -> np.ndarray:
+        """Saitoh & Makino limiter on the gas (see :mod:`eunha.timestep.limiter`)."""
         gas = self.gas
-        g = self.params.Hydro.gamma
-        ekin = 0.5 * float(np.sum(gas.mass * np.sum(gas.vel**2, axis=1)))
-        eint = float(np.sum(gas.mass * gas.entropy * gas.rho ** (g - 1.0))) / (g - 1.0)
-        return ekin, eint
+        tl = self.timeline
+        targets, offsets, nb = self.hydro.last_neighbours
+        if not np.array_equal(targets, act):
+            raise RuntimeError("internal: the limiter needs the neighbour lists of the active particles")
+        is_active = np.zeros(gas.n, dtype=np.bool_)
+        is_active[act] = True
+        tb = gas.time_bin.astype(np.int64)
+        bins = limit_active_bins(act, offsets, nb, tb, is_active, bins, MAX_BIN_DIFFERENCE)
+        allowed = wake_up_targets(act, offsets, nb, bins, is_active, tb, MAX_BIN_DIFFERENCE)
+        woken = np.flatnonzero(allowed >= 0)
+        if woken.size:
+            t_start = tl.t_begin + gas.ti_begin[woken].astype(np.float64) * tl.dt_base
+            wake_up(woken, allowed[woken], ti_now, tl.dt_base, gas.pos, gas.vel, gas.acc, gas.entropy,
+                    gas.dentropy_dt, gas.ti_begin, gas.ti_end, gas.time_bin, tl.time(ti_now), t_start)
+            self.woken_total += woken.size
+        return bins
+
+    def _kick(self, active: dict[str, np.ndarray], which: str) -> None:
+        """Half kick of the active particles over their (old: second half, new: first half) step."""
+        dt_base = self.timeline.dt_base
+        for kind, ps in self.particles.items():
+            act = active[kind]
+            if act.size == 0:
+                continue
+            dt = (ps.ti_end[act] - ps.ti_begin[act]).astype(np.float64) * dt_base
+            kick(ps.vel, ps.acc, 0.5 * dt, act)
+            if kind == "gas" and self.hydro is not None:
+                kick(ps.entropy, ps.dentropy_dt, 0.5 * dt, act)
+
+    def _energy(self, epot: float) -> tuple[float, float, float]:
+        """Kinetic, thermal and potential energy (valid at full sync points, all velocities full-step)."""
+        ekin = sum(0.5 * float(np.sum(ps.mass * np.sum(ps.vel**2, axis=1))) for ps in self.particles.values())
+        eint = 0.0
+        if self.gas is not None and self.hydro is not None:
+            g = self.params.Hydro.gamma
+            eint = float(np.sum(self.gas.mass * self.gas.entropy * self.gas.rho ** (g - 1.0))) / (g - 1.0)
+        return ekin, eint, (0.0 if not np.isfinite(epot) else float(epot))
 
     # -- output ---------------------------------------------------------------------------------------
-    def _write_snapshot(self, t: float, pos, vel, entropy, rho, h) -> Path:
+    def _write_snapshot(self, t: float, state: dict[str, dict[str, np.ndarray]]) -> Path:
         t0 = _time.perf_counter()
         name = f"{self.params.Output.basename}_{self.snapshot_count:04d}.hdf5"
         path = self.output_dir / name
-        groups = {PART_TYPE["gas"]: gas_datasets(self.gas, pos, vel, entropy, rho, h, self.params.Hydro.gamma)}
+        groups = {}
+        for kind, ps in self.particles.items():
+            st = state[kind]
+            if kind == "gas" and self.hydro is not None:
+                groups[PART_TYPE[kind]] = gas_datasets(ps, st["pos"], st["vel"], st["entropy"], st["rho"],
+                                                       st["h"], self.params.Hydro.gamma)
+            else:
+                groups[PART_TYPE[kind]] = nbody_datasets(ps, st["pos"], st["vel"])
         write_snapshot(
-            path, groups, time=t, box=self.box if self.periodic else np.asarray(self.params.Run.box_vector()),
-            dimension=self.ndim, unit_system=self.params.Units.model_dump(),
+            path, groups, time=t, box=self.box, dimension=self.ndim, unit_system=self.params.Units.model_dump(),
             parameters=flatten_parameters(self.params), run_name=self.params.Run.name,
             code_version=__version__, extra_header={"Step": np.int64(self.step_count)},
         )
@@ -259,103 +340,117 @@ class Simulation:
         log.info("snapshot %s at t = %.6g (step %d)", path, t, self.step_count)
         return path
 
-    def _write_predicted_snapshot(self, t_out: float, t_now: float, exact: np.ndarray | None = None) -> None:
-        """A snapshot of the state at ``t_out``: positions drifted from ``t_now``, velocities and entropies
-        predicted (except for the particles ``exact``, just kicked to ``t_out``), h and rho recomputed."""
-        gas = self.gas
-        pos = gas.pos.copy()
-        if t_out != t_now:
-            drift_positions(pos, gas.vel, t_out - t_now)
-            if self.periodic:
-                wrap_periodic(pos, self.box, self.ndim)
-        t_mid = self._t_mid(gas)
-        vel = predict(gas.vel, gas.acc, t_out, t_mid)
-        entropy = predict(gas.entropy, gas.dentropy_dt, t_out, t_mid)
-        if exact is not None:
-            vel[exact] = gas.vel[exact]
-            entropy[exact] = gas.entropy[exact]
-        state = {k: gas.data[k].copy() for k in ("h", "rho", "f_gradh", "div_v", "curl_v")}
-        self.hydro.build(pos)
-        self.hydro.density(pos, vel, gas.mass, np.arange(gas.n, dtype=np.int64), state)
-        self._write_snapshot(t_out, pos, vel, entropy, state["rho"], state["h"])
+    def _snapshot_state(self, t_out: float, t_now: float, exact: dict[str, np.ndarray] | None = None) -> dict:
+        """The state at ``t_out``: positions drifted from ``t_now``, velocities and entropies predicted (except
+        for the particles ``exact``, just kicked to ``t_out``), gas h and rho recomputed there."""
+        out = {}
+        for kind, ps in self.particles.items():
+            pos = ps.pos.copy()
+            if t_out != t_now:
+                drift_positions(pos, ps.vel, t_out - t_now)
+                if self.periodic:
+                    wrap_periodic(pos, self.box, self.ndim)
+            t_mid = self._t_mid(ps)
+            vel = predict(ps.vel, ps.acc, t_out, t_mid)
+            if exact is not None:
+                vel[exact[kind]] = ps.vel[exact[kind]]
+            st = {"pos": pos, "vel": vel}
+            if kind == "gas" and self.hydro is not None:
+                entropy = predict(ps.entropy, ps.dentropy_dt, t_out, t_mid)
+                if exact is not None:
+                    entropy[exact[kind]] = ps.entropy[exact[kind]]
+                dens = {k: ps.data[k].copy() for k in ("h", "rho", "f_gradh", "div_v", "curl_v")}
+                self.hydro.build(pos)
+                self.hydro.density(pos, vel, ps.mass, np.arange(ps.n, dtype=np.int64), dens)
+                st.update(entropy=entropy, rho=dens["rho"], h=dens["h"])
+            out[kind] = st
+        return out
+
+    def _current_state(self) -> dict:
+        out = {}
+        for kind, ps in self.particles.items():
+            st = {"pos": ps.pos.copy(), "vel": ps.vel.copy()}
+            if kind == "gas" and self.hydro is not None:
+                st.update(entropy=ps.entropy.copy(), rho=ps.rho.copy(), h=ps.h.copy())
+            out[kind] = st
+        return out
 
     # -- the algorithm ----------------------------------------------------------------------------------
+    def _all_active(self) -> dict[str, np.ndarray]:
+        return {k: np.arange(ps.n, dtype=np.int64) for k, ps in self.particles.items()}
+
     def initialise(self) -> None:
         """Densities and forces at t_begin, first steps and first half kick."""
-        gas = self.gas
         tl = self.timeline
-        all_gas = np.arange(gas.n, dtype=np.int64)
-        gas.time_bin[:] = 0
-        gas.ti_begin[:] = 0
-        gas.ti_end[:] = 0
-        self._hydro_update(tl.t_begin, gas.pos, gas.vel.copy(), gas.entropy.copy(), all_gas)
-        self.energy_initial = sum(self._energy())
+        for ps in self.particles.values():
+            ps.time_bin[:] = 0
+            ps.ti_begin[:] = 0
+            ps.ti_end[:] = 0
+        active = self._all_active()
+        vel = {k: ps.vel.copy() for k, ps in self.particles.items()}
+        entropy = self.gas.entropy.copy() if self.gas is not None else None
+        epot = self._forces(tl.t_begin, active, vel, entropy)
+        self.energy_initial = sum(self._energy(epot))
         self.energy_last = self.energy_initial
         if self.params.Output.initial_snapshot:
-            self._write_snapshot(tl.t_begin, gas.pos.copy(), gas.vel.copy(), gas.entropy.copy(),
-                                 gas.rho.copy(), gas.h.copy())
-        self._assign_steps(all_gas, tl.ti_current)
-        dt = (gas.ti_end - gas.ti_begin).astype(np.float64) * tl.dt_base
-        kick(gas.vel, gas.acc, 0.5 * dt)
-        kick(gas.entropy, gas.dentropy_dt, 0.5 * dt)
+            self._write_snapshot(tl.t_begin, self._current_state())
+        self._assign_steps(active, tl.ti_current)
+        self._kick(active, "first")
 
     def step(self) -> None:
         """One sync point of the timeline."""
-        gas = self.gas
         tl = self.timeline
         ti_now = tl.ti_current
         t_now = tl.time(ti_now)
-        ti_next = np.int64(gas.ti_end.min())
+        ti_next = np.int64(min(ps.ti_end.min() for ps in self.particles.values()))
         t_next = tl.time(ti_next)
         tol = 1e-12 * (tl.t_end - tl.t_begin)
-        # snapshots strictly inside (t_now, t_next): predicted state
         while self._pending_outputs and self._pending_outputs[0] < t_next - tol:
             t_out = self._pending_outputs.pop(0)
             if t_out >= t_now - tol:
-                self._write_predicted_snapshot(t_out, t_now)
+                self._write_snapshot(t_out, self._snapshot_state(t_out, t_now))
         t0 = _time.perf_counter()
-        drift_positions(gas.pos, gas.vel, t_next - t_now)
-        if self.periodic:
-            wrap_periodic(gas.pos, self.box, self.ndim)
-        active = np.flatnonzero(gas.ti_end == ti_next)
-        t_mid = self._t_mid(gas)
-        vel_pred = predict(gas.vel, gas.acc, t_next, t_mid)
-        entropy_pred = predict(gas.entropy, gas.dentropy_dt, t_next, t_mid)
-        self.phase_time["kick_drift"] += _time.perf_counter() - t0
-        self._hydro_update(t_next, gas.pos, vel_pred, entropy_pred, active)
-        t0 = _time.perf_counter()
-        dt_old = (gas.ti_end[active] - gas.ti_begin[active]).astype(np.float64) * tl.dt_base
-        kick(gas.vel, gas.acc, 0.5 * dt_old, active)
-        kick(gas.entropy, gas.dentropy_dt, 0.5 * dt_old, active)
+        active, vel_pred = {}, {}
+        for kind, ps in self.particles.items():
+            drift_positions(ps.pos, ps.vel, t_next - t_now)
+            if self.periodic:
+                wrap_periodic(ps.pos, self.box, self.ndim)
+            active[kind] = np.flatnonzero(ps.ti_end == ti_next)
+            vel_pred[kind] = predict(ps.vel, ps.acc, t_next, self._t_mid(ps))
+        entropy_pred = None
+        if self.gas is not None and self.hydro is not None:
+            entropy_pred = predict(self.gas.entropy, self.gas.dentropy_dt, t_next, self._t_mid(self.gas))
         tl.ti_current = ti_next
-        self.step_count += 1
         self.phase_time["kick_drift"] += _time.perf_counter() - t0
-        full_sync = active.size == gas.n
-        ekin = eint = np.nan
+        epot = self._forces(t_next, active, vel_pred, entropy_pred)
+        t0 = _time.perf_counter()
+        self._kick(active, "second")
+        self.step_count += 1
+        n_active = sum(a.size for a in active.values())
+        self.particle_updates += n_active
+        self.phase_time["kick_drift"] += _time.perf_counter() - t0
+        full_sync = all(active[k].size == ps.n for k, ps in self.particles.items())
+        energies = (np.nan, np.nan, np.nan)
         if full_sync:
-            ekin, eint = self._energy()
-            self.energy_last = ekin + eint
+            energies = self._energy(epot)
+            self.energy_last = sum(energies)
         while self._pending_outputs and self._pending_outputs[0] <= t_next + tol:
             t_out = self._pending_outputs.pop(0)
-            if full_sync:
-                self._write_snapshot(t_out, gas.pos.copy(), gas.vel.copy(), gas.entropy.copy(),
-                                     gas.rho.copy(), gas.h.copy())
-            else:
-                self._write_predicted_snapshot(t_next, t_next, exact=active)
+            state = self._current_state() if full_sync else self._snapshot_state(t_next, t_next, exact=active)
+            self._write_snapshot(t_out, state)
         if not tl.done():
             self._assign_steps(active, ti_next)
             t0 = _time.perf_counter()
-            dt_new = (gas.ti_end[active] - gas.ti_begin[active]).astype(np.float64) * tl.dt_base
-            kick(gas.vel, gas.acc, 0.5 * dt_new, active)
-            kick(gas.entropy, gas.dentropy_dt, 0.5 * dt_new, active)
+            self._kick(active, "first")
             self.phase_time["kick_drift"] += _time.perf_counter() - t0
-        self._log_step(t_next, t_next - t_now, active.size, ekin, eint)
+        self._log_step(t_next, t_next - t_now, n_active, energies)
 
-    def _log_step(self, t, dt, n_active, ekin, eint) -> None:
+    def _log_step(self, t, dt, n_active, energies) -> None:
         if self._step_log is not None:
             walls = " ".join(f"{self.phase_time[p]:.4f}" for p in _PHASES)
-            self._step_log.write(f"{self.step_count} {t:.10g} {dt:.6g} {n_active} {ekin:.10g} {eint:.10g} "
-                                 f"{ekin + eint:.10g} {walls}\n")
+            ek, ei, ep = energies
+            self._step_log.write(f"{self.step_count} {t:.10g} {dt:.6g} {n_active} {ek:.10g} {ei:.10g} {ep:.10g} "
+                                 f"{ek + ei + ep:.10g} {walls}\n")
         every = self.params.Output.log_every
         if self.step_count % every == 0 or self.timeline.done():
             wall = _time.perf_counter() - self._wall_start
@@ -370,8 +465,9 @@ class Simulation:
         self._wall_start = _time.perf_counter()
         self._prepare_output_dir()
         try:
-            log.info("run %s: %d gas particles, %dD, t = %g -> %g, output in %s", self.params.Run.name,
-                     self.gas.n, self.ndim, self.timeline.t_begin, self.timeline.t_end, self.output_dir)
+            counts = ", ".join(f"{ps.n} {k}" for k, ps in self.particles.items())
+            log.info("run %s: %s particles, %dD, t = %g -> %g, output in %s", self.params.Run.name, counts,
+                     self.ndim, self.timeline.t_begin, self.timeline.t_end, self.output_dir)
             self.initialise()
             max_steps = self.params.TimeIntegration.max_steps
             while not self.timeline.done():
@@ -384,7 +480,9 @@ class Simulation:
                 self._step_log.close()
         wall = _time.perf_counter() - self._wall_start
         summary = RunSummary(self.step_count, wall, list(self.snapshots), self.energy_initial,
-                             self.energy_last, self.output_dir)
-        log.info("done: %d steps in %.1f s, energy error %.2e, %d snapshots", summary.steps, wall,
-                 summary.energy_relative_error, len(summary.snapshots))
+                             self.energy_last, self.output_dir,
+                             extra={"particle_updates": self.particle_updates, "woken": self.woken_total,
+                                    "phase_time": dict(self.phase_time)})
+        log.info("done: %d steps, %d particle updates in %.1f s, energy error %.2e, %d snapshots", summary.steps,
+                 self.particle_updates, wall, summary.energy_relative_error, len(summary.snapshots))
         return summary

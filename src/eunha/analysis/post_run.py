@@ -75,7 +75,42 @@ def _sedov(params, summary) -> dict:
     return results
 
 
-POST_RUN = {"riemann": _riemann, "sedov": _sedov}
+def _plummer(params, summary) -> dict:
+    import numpy as np
+
+    from .nbody_check import LAGRANGIAN_FRACTIONS, lagrangian_radii
+
+    rows = [lagrangian_radii(s) for s in summary.snapshots]
+    if not rows:
+        return {}
+    r0 = rows[0][1]
+    worst = 0.0
+    for t, r in rows:
+        dev = np.abs(r / r0 - 1.0)
+        worst = max(worst, float(dev.max()))
+        log.info("t = %6.3f  Lagrangian radii %s  max deviation %.3f", t,
+                 " ".join(f"{f:.0%}:{x:.4f}" for f, x in zip(LAGRANGIAN_FRACTIONS, r)), dev.max())
+    log.info("largest Lagrangian-radius deviation %.2f%%, energy error %.2e", 100 * worst,
+             summary.energy_relative_error)
+    return {"max_lagrangian_deviation": worst, "energy_error": summary.energy_relative_error}
+
+
+def _two_body(params, summary) -> dict:
+    from ..ics.problems.nbody import gravitational_constant
+    from .nbody_check import two_body_errors
+
+    ic = params.InitialConditions
+    out = {}
+    for s in summary.snapshots:
+        e = two_body_errors(s, gravitational_constant(params), ic.mass_1, ic.mass_2, ic.semi_major_axis,
+                            ic.eccentricity)
+        out[s.name] = e
+        log.info("%s: t = %g (%.2f orbits)  |dr|/a = %.2e  dE/E = %.2e  dL/L = %.2e", s.name, e["time"],
+                 e["orbits"], e["position_error"], e["energy_error"], e["angular_momentum_error"])
+    return out
+
+
+POST_RUN = {"riemann": _riemann, "sedov": _sedov, "plummer": _plummer, "two_body": _two_body}
 
 
 def post_run(params, summary) -> dict | None:

@@ -108,6 +108,10 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     return out
 
 
+#: discriminator tags that pydantic puts into error locations of tagged unions (not keys of the file)
+_UNION_TAGS = ("riemann", "sedov", "plummer", "two_body", "file", "hernquist")
+
+
 def _format_loc(loc: tuple) -> str:
     parts = []
     for item in loc:
@@ -115,7 +119,7 @@ def _format_loc(loc: tuple) -> str:
             parts.append(f"[{item}]")
         else:
             # discriminated unions add the tag ('riemann') to the location: drop it
-            if parts and item in ("riemann", "sedov", "file") and not parts[-1].startswith("["):
+            if parts and item in _UNION_TAGS and not parts[-1].startswith("["):
                 continue
             parts.append(("." if parts else "") + str(item))
     return "".join(parts)

@@ -28,6 +28,9 @@ __all__ = [
     "FileICs",
     "FluidState",
     "SedovICs",
+    "PlummerICs",
+    "TwoBodyICs",
+    "ExternalPotential",
 ]
 
 
@@ -162,7 +165,29 @@ class SedovICs(_Section):
         return self
 
 
-InitialConditions = Annotated[Union[RiemannICs, SedovICs, FileICs], Field(discriminator="type")]
+class PlummerICs(_Section):
+    """Built-in isolated Plummer sphere in equilibrium (dark-matter particles, Aarseth, Henon & Wielen 1974)."""
+
+    type: Literal["plummer"] = "plummer"
+    particles: int = Field(10000, ge=2, le=100_000_000, description="Number of particles.")
+    mass: float = Field(1.0, gt=0, description="Total mass (internal units).")
+    scale_radius: float = Field(1.0, gt=0, description="Plummer radius a (internal units).")
+    max_radius: float = Field(20.0, gt=1, description="Truncation radius in units of the Plummer radius.")
+
+
+class TwoBodyICs(_Section):
+    """Built-in Kepler two-body problem (dark-matter particles), started at apocentre, centre of mass at rest."""
+
+    type: Literal["two_body"] = "two_body"
+    mass_1: float = Field(1.0, gt=0, description="Mass of body 1.")
+    mass_2: float = Field(1e-3, gt=0, description="Mass of body 2.")
+    semi_major_axis: float = Field(1.0, gt=0, description="Semi-major axis of the relative orbit.")
+    eccentricity: float = Field(0.5, ge=0, lt=1, description="Eccentricity of the orbit.")
+
+
+InitialConditions = Annotated[
+    Union[RiemannICs, SedovICs, PlummerICs, TwoBodyICs, FileICs], Field(discriminator="type")
+]
 
 
 class HydroSection(_Section):
@@ -191,10 +216,44 @@ class HydroSection(_Section):
         return _finite(v, info.field_name)
 
 
+class ExternalPotential(_Section):
+    """One external potential term (``Gravity.external`` list)."""
+
+    type: Literal["hernquist"] = Field(..., description="Kind of potential (eunha.gravity.EXTERNAL_POTENTIALS).")
+    mass: float = Field(..., gt=0, description="Total mass (internal units).")
+    scale_length: float = Field(..., gt=0, description="Hernquist scale length a (internal units).")
+    centre: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="Centre [x, y, z].")
+
+    @field_validator("centre")
+    @classmethod
+    def _c(cls, v):
+        if len(v) != 3:
+            raise ValueError("centre must have three components")
+        for x in v:
+            _finite(x, "centre")
+        return v
+
+
 class GravitySection(_Section):
-    """Self-gravity (tree for isolated boxes, TreePM for periodic ones)."""
+    """Self-gravity: tree for isolated boxes, TreePM for periodic cubes (eunha.gravity), plus external terms."""
 
     enabled: bool = Field(False, description="Compute self-gravity for all particle types.")
+    G: float | None = Field(
+        None, gt=0, description="Gravitational constant in internal units; null: the physical value for Units."
+    )
+    softening: float = Field(
+        0.0, ge=0, description="Plummer-equivalent softening eps (internal length units; spline support 2.8 eps)."
+    )
+    theta: float = Field(0.5, gt=0, le=1.5, description="Barnes-Hut opening angle.")
+    criterion: Literal["geometric", "relative"] = Field("geometric", description="Tree opening criterion.")
+    pm_grid: int | None = Field(None, ge=8, le=4096, description="PM mesh cells per side (periodic); null: auto.")
+    eta_acceleration: float = Field(
+        0.2, gt=0, description="Step criterion dt = eta_acceleration sqrt(eps / |a|) (needs softening > 0)."
+    )
+    eta_velocity: float = Field(
+        0.0, ge=0, description="Step criterion dt = eta_velocity eps / |v| (paper eq. 26); 0 switches it off."
+    )
+    external: list[ExternalPotential] = Field(default_factory=list, description="External potential terms.")
 
 
 class TimeIntegrationSection(_Section):
@@ -283,6 +342,12 @@ class Parameters(_Section):
                     f"Output.times: {t} lies outside [time_begin, time_end] = [{ti.time_begin}, {ti.time_end}]"
                 )
         ic = self.InitialConditions
+        if isinstance(ic, (PlummerICs, TwoBodyICs)) and (self.Run.dimension != 3 or not self.Gravity.enabled):
+            raise ValueError(f"InitialConditions.type {ic.type} needs Run.dimension = 3 and Gravity.enabled = true")
+        if self.Gravity.enabled and self.Run.periodic:
+            box = self.Run.box_vector()
+            if not (box[0] == box[1] == box[2]) or self.Run.dimension != 3:
+                raise ValueError("Gravity with periodic boundaries (TreePM) needs a 3D cubic box")
         if isinstance(ic, SedovICs) and self.Run.dimension != 3:
             raise ValueError("InitialConditions.type sedov needs Run.dimension = 3")
         if isinstance(ic, RiemannICs):

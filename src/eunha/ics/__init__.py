@@ -10,6 +10,7 @@ from ..config.schema import Parameters
 from ..particles import ParticleSet
 from .from_file import read_initial_conditions
 from .problems.riemann import make_riemann
+from .problems.nbody import make_plummer, make_two_body
 from .problems.sedov import make_sedov
 
 __all__ = ["GENERATORS", "make_initial_conditions", "ICError"]
@@ -23,7 +24,13 @@ def _from_file(params: Parameters) -> dict[str, ParticleSet]:
     return read_initial_conditions(params.InitialConditions.path, params)
 
 
-GENERATORS = {"riemann": make_riemann, "sedov": make_sedov, "file": _from_file}
+GENERATORS = {
+    "riemann": make_riemann,
+    "sedov": make_sedov,
+    "plummer": make_plummer,
+    "two_body": make_two_body,
+    "file": _from_file,
+}
 
 
 def make_initial_conditions(params: Parameters) -> dict[str, ParticleSet]:

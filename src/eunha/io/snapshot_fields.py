@@ -11,7 +11,7 @@ import numpy as np
 from ..particles import ParticleSet
 from .snapshot import SnapshotDataset
 
-__all__ = ["gas_datasets"]
+__all__ = ["gas_datasets", "nbody_datasets"]
 
 _L, _V, _M, _RHO = (1, 0, 0, 0), (1, 0, -1, 0), (0, 1, 0, 0), (-3, 1, 0, 0)
 
@@ -39,3 +39,16 @@ def gas_datasets(gas: ParticleSet, pos, vel, entropy, rho, h, gamma: float) -> d
             np.asarray(entropy), (3 * gamma - 1, 1 - gamma, -2, 0), 0.0, "Entropic function A = P / rho^gamma"
         ),
     }
+
+
+def nbody_datasets(ps: ParticleSet, pos, vel) -> dict[str, SnapshotDataset]:
+    """Datasets of a collisionless type (dark matter, stars) at the snapshot time."""
+    out = {
+        "Coordinates": SnapshotDataset(pos, _L, 1.0, "Co-moving positions of the particles"),
+        "Velocities": SnapshotDataset(vel, _V, 0.0, "Velocities of the particles at the snapshot time"),
+        "Masses": SnapshotDataset(ps.mass.copy(), _M, 0.0, "Masses of the particles"),
+        "ParticleIDs": SnapshotDataset(ps.ids.copy(), (0, 0, 0, 0), 0.0, "Unique IDs of the particles"),
+    }
+    if ps.kind == "stars":
+        out["BirthTime"] = SnapshotDataset(ps.birth_time.copy(), (0, 0, 1, 0), 0.0, "Time of formation")
+    return out

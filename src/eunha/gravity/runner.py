@@ -1,0 +1,70 @@
+"""Gravity inside a run: self-gravity of all particle types plus external potentials.
+
+Orchestration only: gathers the particles of every type into one array (gas, dm, stars order), calls the
+public front end :func:`eunha.gravity.accelerations` (tree for isolated runs, TreePM for periodic cubes) for the
+active particles, adds the external terms, and scatters the accelerations back.  At full sync points it also
+returns the potential energy ``E_pot = 1/2 sum m phi_self + sum m phi_ext``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..ics.problems.nbody import gravitational_constant
+from . import accelerations, accelerations_and_potential, external_accelerations, external_potential
+
+__all__ = ["GravitySolver"]
+
+
+class GravitySolver:
+    """Self-gravity and external potentials for :class:`eunha.simulation.Simulation`.
+
+    Parameters
+    ----------
+    params : the run's parameters (``Gravity`` section, ``Units`` for G).
+    box : (3,) box lengths for periodic runs, None for isolated ones.
+    """
+
+    def __init__(self, params, box):
+        g = params.Gravity
+        self.enabled = g.enabled
+        self.G = gravitational_constant(params)
+        self.softening = g.softening
+        self.theta = g.theta
+        self.criterion = g.criterion
+        self.pm_grid = g.pm_grid
+        self.box_size = None if box is None else float(box[0])
+        self.external = [
+            {"type": e.type, "mass": e.mass, "scale_length": e.scale_length, "center": tuple(e.centre)}
+            for e in g.external
+        ]
+
+    def accelerate(self, particles: dict, active: dict, want_potential: bool) -> float:
+        """Add g to ``acc`` of the active particles of every type; E_pot when ``want_potential``."""
+        kinds = list(particles)
+        offsets = np.cumsum([0] + [particles[k].n for k in kinds])
+        n_act = sum(active[k].size for k in kinds)
+        if n_act == 0:
+            return np.nan
+        pos = np.concatenate([particles[k].pos for k in kinds])
+        mass = np.concatenate([particles[k].mass for k in kinds])
+        targets = np.concatenate([active[k] + offsets[i] for i, k in enumerate(kinds)])
+        acc = np.zeros((targets.size, 3))
+        epot = 0.0
+        if self.enabled:
+            kw = dict(box_size=self.box_size, theta=self.theta, pm_grid=self.pm_grid, G=self.G, active=targets,
+                      criterion=self.criterion)
+            if want_potential:
+                a, phi = accelerations_and_potential(pos, mass, self.softening, **kw)
+                epot += 0.5 * float(np.sum(mass[targets] * phi))
+            else:
+                a = accelerations(pos, mass, self.softening, **kw)
+            acc += a
+        if self.external:
+            acc += external_accelerations(pos[targets], self.external, self.G)
+            if want_potential:
+                epot += float(np.sum(mass[targets] * external_potential(pos[targets], self.external, self.G)))
+        for i, k in enumerate(kinds):
+            sel = slice(sum(active[kk].size for kk in kinds[:i]), sum(active[kk].size for kk in kinds[: i + 1]))
+            particles[k].acc[active[k]] += acc[sel]
+        return epot if want_potential else np.nan
