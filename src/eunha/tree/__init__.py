@@ -21,20 +21,30 @@ from __future__ import annotations
 import logging
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from ._build import MAX_LEVEL, build_nodes, morton_keys, wrap_positions
 from ._walk import (
     GROUP_MAX,
+    NW_CHUNK_TARGETS,
+    NW_GROUP_MAX,
+    NW_SUPER_MAX,
     PRUNE_ABS,
     SUPER_MAX,
-    ball_count_kernel,
-    ball_fill_kernel,
+    chunk_bounds,
+    csr_assemble_parallel,
+    csr_assemble_serial,
+    group_bounds,
     group_nodes,
     knn_groups_kernel,
+    knn_line_kernel,
     knn_points_kernel,
+    line_is_sorted,
     min_image,
     node_hmax_kernel,
+    nw_chunks_parallel,
+    nw_chunks_serial,
     scatter_rows,
 )
 
@@ -203,7 +213,12 @@ def build_tree(
         origin[:ndim] = lo
         root_half = 0.5 * side
     keys, icoord = morton_keys(pos_w, ndim, origin, root_half, max_level)
-    order = np.argsort(keys, kind="stable").astype(np.int64)
+    if ndim == 1:
+        # the key is a monotone function of x, so sorting by x itself is a valid Morton order
+        # (and makes tree.pos[:, 0] exactly non-decreasing, which the 1D kNN relies on)
+        order = np.argsort(pos_w[:, 0], kind="stable").astype(np.int64)
+    else:
+        order = np.argsort(keys, kind="stable").astype(np.int64)
     keys_s = keys[order]
     icoord_s = icoord[order]
     pos_s = np.ascontiguousarray(pos_w[order])
@@ -341,6 +356,10 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
         dist[:, 0] = 0.0
         idx[rows, 0] = tree.order[tgt]
         return dist, idx
+    if tree.ndim == 1 and line_is_sorted(tree.pos):
+        knn_line_kernel(tgt, rows, k, np.ascontiguousarray(tree.pos[:, 0]),
+                        float(_axis_periods(tree)[0]), tree.order, dist, idx)
+        return dist, idx
     # groups (targets sharing a filtered candidate list) nested in super-groups (one walk each)
     gnode_t = group_nodes(tgt, tree.particle_leaf, tree.node_parent, tree.node_count, GROUP_MAX)
     snode_t = group_nodes(tgt, tree.particle_leaf, tree.node_parent, tree.node_count, SUPER_MAX)
@@ -462,6 +481,15 @@ def tree_node_hmax(tree: Tree, h: np.ndarray) -> np.ndarray:
     )
 
 
+# Below this many targets the range search runs serially: a parallel launch costs more than the
+# work (and stalls for milliseconds on a loaded machine).  Results do not depend on it.
+_NW_PARALLEL_MIN = 8192
+# Output slots reserved per target before the first call (then 1.25 x the last mean + 8); a chunk
+# that does not fit is simply repeated into a second buffer, so this only affects speed.
+_NW_EST0 = 96
+_nw_est = {"symmetric": _NW_EST0, "gather": _NW_EST0}
+
+
 def neighbours_within(
     tree: Tree, h: np.ndarray, targets=None, symmetric: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -471,7 +499,7 @@ def neighbours_within(
     ----------
     tree : Tree
     h : (N,) float64
-        Support radius of every particle (original order); in SPH the smoothing length
+        Support radius of every particle (original order, ``h >= 0``); in SPH the smoothing length
         (``W(r, h) = 0`` for ``r >= h``).
     targets : (n,) int array, optional
         Original indices of the targets (default: all particles, original order).
@@ -486,7 +514,20 @@ def neighbours_within(
     indices : (offsets[-1],) int64
         Neighbours of the t-th target are ``indices[offsets[t]:offsets[t + 1]]``: original indices,
         sorted ascending, always including the target itself.  Distances are minimum-image if
-        periodic.
+        periodic; the pair test is exactly ``sum_a dx_a^2 < max(h_i, h_j)^2`` (resp. ``h_i^2``).
+
+    Notes
+    -----
+    Targets are taken in tree order and grouped like in :func:`knn`: one stackless walk per
+    *super-group* (the largest node with at most ``NW_SUPER_MAX`` particles) collects the particles
+    that can be a neighbour of any of its targets (box-to-box and box-to-particle pruning with
+    ``max(h_group, h_j)``, made conservative by the PRUNE slack), sorts them by original index once
+    (LSD radix sort; skipped when they already come ascending, e.g. when the particles are stored in
+    tree order), each *group* (``NW_GROUP_MAX``) filters them against its own box, and each target
+    applies the exact pair test to its group's list.  All filters preserve order, so the rows come
+    out sorted without a per-row sort.  Lists are written in one pass to per-chunk buffers (chunks of
+    ``NW_CHUNK_TARGETS`` targets, independent of the thread count, so results are identical for any
+    number of threads) and then copied to CSR order.
     """
     h = np.asarray(h, dtype=np.float64).reshape(-1)
     n = tree.order.shape[0]
@@ -494,32 +535,65 @@ def neighbours_within(
         raise ValueError("h must have one entry per particle")
     tgt, rows, _ = _tree_targets(tree, targets)
     nt = tgt.shape[0]
+    if nt == 0:
+        return np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.int64)
+    symmetric = bool(symmetric)
     h_tree = np.ascontiguousarray(h[tree.order])
     if symmetric:
         hmax = node_hmax_kernel(
             h_tree, tree.node_first_child, tree.node_start, tree.node_count, tree.node_parent
         )
     else:
-        hmax = np.zeros(tree.node_first_child.shape[0])
-    abs2 = _abs_slack(tree)
-    counts = np.zeros(nt, dtype=np.int64)
-    args = (
+        hmax = np.zeros(1)
+    gstart, sstart = group_bounds(
+        tgt, tree.particle_leaf, tree.node_parent, tree.node_count, NW_GROUP_MAX, NW_SUPER_MAX
+    )
+    cstart = chunk_bounds(sstart, gstart, NW_CHUNK_TARGETS)
+    nch = cstart.shape[0] - 1
+    ct = gstart[sstart[cstart]]  # first target of every chunk, and nt
+    key = "symmetric" if symmetric else "gather"
+    est = _nw_est[key]
+    cbase = ct[:-1] * est
+    ccap = np.diff(ct) * est
+    buf = np.empty(nt * est, dtype=np.int64)
+    tbeg = np.empty(nt, dtype=np.int64)
+    tcnt = np.empty(nt, dtype=np.int64)
+    cneed = np.empty(nch, dtype=np.int64)
+    parallel = nt >= _NW_PARALLEL_MIN and nch > 1 and numba.get_num_threads() > 1
+    run = nw_chunks_parallel if parallel else nw_chunks_serial
+    bc, be = _node_boxes(tree)
+    geo = (
+        h_tree,
+        hmax,
         tree.pos,
-        *_node_boxes(tree),
+        bc,
+        be,
         tree.node_first_child,
         tree.node_next,
         tree.node_start,
         tree.node_count,
         tree.order,
         _axis_periods(tree),
-        abs2,
-        rows,
+        _abs_slack(tree),
     )
-    if nt:
-        ball_count_kernel(tgt, bool(symmetric), h_tree, hmax, *args, counts)
-    offsets = np.zeros(nt + 1, dtype=np.int64)
-    np.cumsum(counts, out=offsets[1:])
-    indices = np.empty(int(offsets[-1]), dtype=np.int64)
-    if nt:
-        ball_fill_kernel(tgt, bool(symmetric), h_tree, hmax, *args, offsets, indices)
-    return offsets, indices
+    chunks = np.arange(nch, dtype=np.int64)
+    run(chunks, cstart, sstart, gstart, tgt, symmetric, True, *geo, buf, cbase, ccap, tbeg, tcnt,
+        cneed)
+    over = np.flatnonzero(cneed > ccap)
+    if over.size:
+        # repeat the chunks that did not fit into a second buffer of exactly the needed size
+        base2 = np.zeros(nch, dtype=np.int64)
+        base2[over] = np.concatenate(([0], np.cumsum(cneed[over])[:-1]))
+        cap2 = np.zeros(nch, dtype=np.int64)
+        cap2[over] = cneed[over]
+        buf2 = np.empty(int(cneed[over].sum()), dtype=np.int64)
+        run(over.astype(np.int64), cstart, sstart, gstart, tgt, symmetric, True, *geo, buf2,
+            base2, cap2, tbeg, tcnt, cneed)
+        for ch in over:
+            tbeg[ct[ch] : ct[ch + 1]] += buf.shape[0]
+        logger.debug("neighbours_within: %d of %d chunks repeated (estimate %d)", over.size, nch, est)
+    else:
+        buf2 = buf[:0]
+    _nw_est[key] = int(1.25 * float(cneed.sum()) / nt) + 8
+    assemble = csr_assemble_parallel if parallel else csr_assemble_serial
+    return assemble(rows, tbeg, tcnt, buf, buf2)

@@ -828,46 +828,145 @@ def node_hmax_kernel(h_tree, first_child, start, count, parent):
     return hmax
 
 
-@njit(cache=True)
-def _ball_walk(
-    p,
-    hp,
-    symmetric,
-    h_tree,
-    hmax,
-    pos,
-    bc,
-    be,
-    first_child,
-    nxt,
-    start,
-    count,
-    order,
-    Lw,
-    abs2,
-    out,
-    o0,
-):
-    """Visit all j with r_pj < h_p (gather) or r_pj < max(h_p, h_j) (symmetric).
+# ------------------------------------------------------------------------------------------------
+# Range (ball) search: all j with r_ij < h_i (gather) or r_ij < max(h_i, h_j) (symmetric)
+# ------------------------------------------------------------------------------------------------
+# Largest group (targets sharing one filtered candidate list) and super-group (targets sharing one
+# tree walk and one sort of the candidates by original index), in particles of the group node.
+NW_GROUP_MAX = 16
+NW_SUPER_MAX = 128
+# Targets per work chunk of neighbours_within (fixed, so results never depend on the thread count).
+NW_CHUNK_TARGETS = 1024
+# Initial size of the per-chunk candidate buffers (grown on demand).
+_NW_CAP0 = 1024
+# Bits of the candidate slot in the packed (original index, slot) sort keys.
+_SLOT_BITS = 16
+_SLOT_MASK = (1 << _SLOT_BITS) - 1
 
-    Writes original indices into ``out[o0:]`` when ``o0 >= 0``; returns the number found.  The target
-    itself is always included.  Nodes are opened if their box is closer than h_p (gather) or than
-    max(h_p, hmax[node]) (symmetric), with the conservative slack PRUNE_REL / abs2.
+
+@njit(cache=True)
+def group_bounds(tgt, particle_leaf, parent, count, gmax, smax):
+    """Groups and super-groups of targets (tree indices, sorted ascending).
+
+    The group of a target is the largest ancestor-or-self of its leaf with at most ``gmax``
+    particles, its super-group the largest with at most ``smax >= gmax``.  Returns ``gstart``
+    (groups: targets ``tgt[gstart[g]:gstart[g+1]]``) and ``sstart`` (super-groups: groups
+    ``sstart[s]:sstart[s+1]``).
     """
-    x0 = pos[p, 0]
-    x1 = pos[p, 1]
-    x2 = pos[p, 2]
-    hp2 = hp * hp
-    thr_p = hp2 * (1.0 + PRUNE_REL) + abs2
-    nfound = 0
+    nt = tgt.shape[0]
+    gstart = np.empty(nt + 1, dtype=np.int64)
+    sstart = np.empty(nt + 1, dtype=np.int64)
+    ng = 0
+    ns = 0
+    prev_g = -1
+    prev_s = -1
+    for t in range(nt):
+        node = particle_leaf[tgt[t]]
+        while True:
+            p = parent[node]
+            if p < 0 or count[p] > gmax:
+                break
+            node = p
+        g = node
+        if g == prev_g:
+            continue
+        while True:
+            p = parent[node]
+            if p < 0 or count[p] > smax:
+                break
+            node = p
+        if node != prev_s:
+            sstart[ns] = ng
+            ns += 1
+            prev_s = node
+        gstart[ng] = t
+        ng += 1
+        prev_g = g
+    gstart[ng] = nt
+    sstart[ns] = ng
+    return gstart[: ng + 1].copy(), sstart[: ns + 1].copy()
+
+
+@njit(cache=True)
+def chunk_bounds(sstart, gstart, chunk_targets):
+    """Cut the super-groups into work chunks of about ``chunk_targets`` targets.
+
+    Returns ``cstart``: chunk c holds super-groups ``cstart[c]:cstart[c+1]``.
+    """
+    ns = sstart.shape[0] - 1
+    cst = np.empty(ns + 1, dtype=np.int64)
+    nc = 0
+    t_open = 0
+    for s in range(ns):
+        t0 = gstart[sstart[s]]
+        if s == 0 or t0 - t_open >= chunk_targets:
+            cst[nc] = s
+            nc += 1
+            t_open = t0
+    cst[nc] = ns
+    return cst[: nc + 1].copy()
+
+
+@njit(cache=True)
+def _targets_box_h(tgt, t0, t1, pos, h_tree):
+    """Bounding box (centre, half extent) of targets tgt[t0:t1] and their largest h."""
+    lo0 = np.inf
+    lo1 = np.inf
+    lo2 = np.inf
+    hi0 = -np.inf
+    hi1 = -np.inf
+    hi2 = -np.inf
+    hm = -np.inf
+    for t in range(t0, t1):
+        p = tgt[t]
+        lo0 = min(lo0, pos[p, 0])
+        hi0 = max(hi0, pos[p, 0])
+        lo1 = min(lo1, pos[p, 1])
+        hi1 = max(hi1, pos[p, 1])
+        lo2 = min(lo2, pos[p, 2])
+        hi2 = max(hi2, pos[p, 2])
+        hm = max(hm, h_tree[p])
+    return (
+        0.5 * (lo0 + hi0),
+        0.5 * (lo1 + hi1),
+        0.5 * (lo2 + hi2),
+        0.5 * (hi0 - lo0),
+        0.5 * (hi1 - lo1),
+        0.5 * (hi2 - lo2),
+        hm,
+    )
+
+
+@njit(cache=True)
+def _nw_gather(
+    c0, c1, c2, e0, e1, e2, hs, symmetric, h_tree, hmax, pos, bc, be, first_child, nxt, start,
+    count, order, Lw, abs2, sx, sy, sz, sh, sid,
+):
+    """Candidates of a super-group of box (c, e) and largest target radius hs.
+
+    Opens every node whose bounding box is within ``hs`` (gather) or ``max(hs, hmax[node])``
+    (symmetric) of the box; keeps the particles j of opened leaves within ``hs`` / ``max(hs, h_j)`` of
+    the box (with the conservative slack), in tree order, as SoA (x, y, z, h, original index).
+    Returns the number kept; a value > len(sx) means the buffers are too small (nothing valid).
+    """
+    cap = sx.shape[0]
+    rel = 1.0 + PRUNE_REL
+    hs2 = hs * hs * rel + abs2
+    m = 0
     node = 0
     while node != -1:
-        thr = thr_p
+        g0 = _mi_abs(c0 - bc[node, 0], Lw[0]) - e0 - be[node, 0]
+        g1 = _mi_abs(c1 - bc[node, 1], Lw[1]) - e1 - be[node, 1]
+        g2 = _mi_abs(c2 - bc[node, 2], Lw[2]) - e2 - be[node, 2]
+        g0 = g0 if g0 > 0.0 else 0.0
+        g1 = g1 if g1 > 0.0 else 0.0
+        g2 = g2 if g2 > 0.0 else 0.0
+        thr = hs2
         if symmetric:
             hm = hmax[node]
-            if hm > hp:
-                thr = hm * hm * (1.0 + PRUNE_REL) + abs2
-        if _box_gap2(node, x0, x1, x2, bc, be, Lw) > thr:
+            if hm > hs:
+                thr = hm * hm * rel + abs2
+        if g0 * g0 + g1 * g1 + g2 * g2 > thr:
             node = nxt[node]
             continue
         c = first_child[node]
@@ -875,112 +974,415 @@ def _ball_walk(
             node = c
             continue
         s0 = start[node]
-        s1 = s0 + count[node]
-        for j in range(s0, s1):
-            d0 = _mi_abs(pos[j, 0] - x0, Lw[0])
-            d1 = _mi_abs(pos[j, 1] - x1, Lw[1])
-            d2 = _mi_abs(pos[j, 2] - x2, Lw[2])
-            d = d0 * d0 + d1 * d1 + d2 * d2
-            r2 = hp2
-            if symmetric:
-                hj = h_tree[j]
-                if hj > hp:
-                    r2 = hj * hj
-            if d < r2 or j == p:
-                if o0 >= 0:
-                    out[o0 + nfound] = order[j]
-                nfound += 1
+        nc = count[node]
+        if m + nc > cap:
+            m += nc
+            node = nxt[node]
+            continue
+        for j in range(s0, s0 + nc):
+            x = pos[j, 0]
+            y = pos[j, 1]
+            z = pos[j, 2]
+            hj = h_tree[j]
+            q0 = _mi_abs(x - c0, Lw[0]) - e0
+            q1 = _mi_abs(y - c1, Lw[1]) - e1
+            q2 = _mi_abs(z - c2, Lw[2]) - e2
+            q0 = q0 if q0 > 0.0 else 0.0
+            q1 = q1 if q1 > 0.0 else 0.0
+            q2 = q2 if q2 > 0.0 else 0.0
+            t = hs2
+            if symmetric and hj > hs:
+                t = hj * hj * rel + abs2
+            sx[m] = x
+            sy[m] = y
+            sz[m] = z
+            sh[m] = hj
+            sid[m] = order[j]
+            m += np.int64(q0 * q0 + q1 * q1 + q2 * q2 <= t)
         node = nxt[node]
-    return nfound
+    return m
+
+
+@njit(cache=True)
+def _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt):
+    """Sort the SoA candidates (sx, .., sid)[:m] by ascending original index into (tx, .., tid).
+
+    Returns False (and leaves everything untouched) if the indices are already ascending, True
+    otherwise.  Indices are distinct; keys ``(id - min) << 16 | slot`` are sorted by an LSD radix sort
+    on 8-bit digits of ``id - min`` (insertion sort for short lists, ``argsort`` beyond 2^16 slots).
+    Scratch: ka, kb (int64, >= m), cnt (int64, >= 257).
+    """
+    if m <= 1:
+        return False
+    lo = sid[0]
+    hi = sid[0]
+    ndesc = 0
+    for a in range(1, m):
+        v = sid[a]
+        ndesc += np.int64(v < sid[a - 1])
+        lo = min(lo, v)
+        hi = max(hi, v)
+    if ndesc == 0:
+        return False
+    if m > _SLOT_MASK:
+        perm = np.argsort(sid[:m])
+        for a in range(m):
+            j = perm[a]
+            tx[a] = sx[j]
+            ty[a] = sy[j]
+            tz[a] = sz[j]
+            th[a] = sh[j]
+            tid[a] = sid[j]
+        return True
+    src = ka
+    dst = kb
+    for a in range(m):
+        src[a] = ((sid[a] - lo) << _SLOT_BITS) | a
+    if m <= 32:
+        for a in range(1, m):
+            v = src[a]
+            b = a
+            while b > 0 and src[b - 1] > v:
+                src[b] = src[b - 1]
+                b -= 1
+            src[b] = v
+    else:
+        span = hi - lo
+        shift = _SLOT_BITS
+        while (span >> (shift - _SLOT_BITS)) > 0:
+            for b in range(257):
+                cnt[b] = 0
+            for a in range(m):
+                cnt[((src[a] >> shift) & 255) + 1] += 1
+            for b in range(256):
+                cnt[b + 1] += cnt[b]
+            for a in range(m):
+                v = src[a]
+                q = (v >> shift) & 255
+                dst[cnt[q]] = v
+                cnt[q] += 1
+            src, dst = dst, src
+            shift += 8
+    for a in range(m):
+        j = src[a] & _SLOT_MASK
+        tx[a] = sx[j]
+        ty[a] = sy[j]
+        tz[a] = sz[j]
+        th[a] = sh[j]
+        tid[a] = sid[j]
+    return True
+
+
+@njit(cache=True)
+def _nw_chunk(
+    ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+    first_child, nxt, start, count, order, Lw, abs2, buf, base, cap, tbeg, tcnt,
+):
+    """Neighbour lists of the targets of chunk ``ch``, written consecutively to ``buf[base:]``.
+
+    For each super-group: one walk collects the candidates (:func:`_nw_gather`), which are sorted by
+    original index if ``want_sorted`` (:func:`_sort_by_id`); each group filters them against its own
+    box (``max(h_group, h_j)``); each target applies the exact pair test to its group's list.  All
+    filters preserve order, so every list comes out in the order of the super-group's candidates.
+    ``tbeg[t]``, ``tcnt[t]``: start in ``buf`` and length of target t's list.  Returns the number of
+    entries written (<= ``cap``), or, if the slice was too small, a value > ``cap`` that is enough for
+    a repeat (the lists are then invalid and the caller repeats the chunk with that slice).
+    The per-target and per-group filters are written out here rather than as helper functions:
+    a call with array arguments in the target loop costs atomic reference-count updates.
+    """
+    mcap = _NW_CAP0
+    sx = np.empty(mcap)
+    sy = np.empty(mcap)
+    sz = np.empty(mcap)
+    sh = np.empty(mcap)
+    sid = np.empty(mcap, dtype=np.int64)
+    tx = np.empty(mcap)
+    ty = np.empty(mcap)
+    tz = np.empty(mcap)
+    th = np.empty(mcap)
+    tid = np.empty(mcap, dtype=np.int64)
+    gx = np.empty(mcap)
+    gy = np.empty(mcap)
+    gz = np.empty(mcap)
+    gh = np.empty(mcap)
+    gid = np.empty(mcap, dtype=np.int64)
+    tmp = np.empty(mcap)
+    ka = np.empty(mcap, dtype=np.int64)
+    kb = np.empty(mcap, dtype=np.int64)
+    ob = np.empty(mcap, dtype=np.int64)
+    cnt = np.empty(257, dtype=np.int64)
+    rel = 1.0 + PRUNE_REL
+    w = base
+    wend = base + cap
+    overflow = False
+    mgmax = 0
+    for sp in range(cstart[ch], cstart[ch + 1]):
+        ga = sstart[sp]
+        gb = sstart[sp + 1]
+        c0, c1, c2, e0, e1, e2, hs = _targets_box_h(tgt, gstart[ga], gstart[gb], pos, h_tree)
+        while True:
+            m = _nw_gather(
+                c0, c1, c2, e0, e1, e2, hs, symmetric, h_tree, hmax, pos, bc, be, first_child,
+                nxt, start, count, order, Lw, abs2, sx, sy, sz, sh, sid,
+            )
+            if m <= mcap:
+                break
+            mcap = 2 * m
+            sx = np.empty(mcap)
+            sy = np.empty(mcap)
+            sz = np.empty(mcap)
+            sh = np.empty(mcap)
+            sid = np.empty(mcap, dtype=np.int64)
+            tx = np.empty(mcap)
+            ty = np.empty(mcap)
+            tz = np.empty(mcap)
+            th = np.empty(mcap)
+            tid = np.empty(mcap, dtype=np.int64)
+            gx = np.empty(mcap)
+            gy = np.empty(mcap)
+            gz = np.empty(mcap)
+            gh = np.empty(mcap)
+            gid = np.empty(mcap, dtype=np.int64)
+            tmp = np.empty(mcap)
+            ka = np.empty(mcap, dtype=np.int64)
+            kb = np.empty(mcap, dtype=np.int64)
+            ob = np.empty(mcap, dtype=np.int64)
+        if want_sorted and _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt):
+            sx, tx = tx, sx
+            sy, ty = ty, sy
+            sz, tz = tz, sz
+            sh, th = th, sh
+            sid, tid = tid, sid
+        for gi in range(ga, gb):
+            ta = gstart[gi]
+            tb = gstart[gi + 1]
+            # the group's candidates: those within hg / max(hg, h_j) of its box (order kept)
+            d0, d1, d2, f0, f1, f2, hg = _targets_box_h(tgt, ta, tb, pos, h_tree)
+            hg2 = hg * hg * rel + abs2
+            for j in range(m):
+                q0 = _mi_abs(sx[j] - d0, Lw[0]) - f0
+                q1 = _mi_abs(sy[j] - d1, Lw[1]) - f1
+                q2 = _mi_abs(sz[j] - d2, Lw[2]) - f2
+                q0 = q0 if q0 > 0.0 else 0.0
+                q1 = q1 if q1 > 0.0 else 0.0
+                q2 = q2 if q2 > 0.0 else 0.0
+                hj = sh[j]
+                thr = hg2
+                if symmetric and hj > hg:
+                    thr = hj * hj * rel + abs2
+                tmp[j] = q0 * q0 + q1 * q1 + q2 * q2 - thr
+            mg = 0
+            for j in range(m):
+                gx[mg] = sx[j]
+                gy[mg] = sy[j]
+                gz[mg] = sz[j]
+                gh[mg] = sh[j]
+                gid[mg] = sid[j]
+                mg += np.int64(tmp[j] <= 0.0)
+            mgmax = max(mgmax, mg)
+            # every target: the exact pair test, d^2 - r^2 < 0 <=> d^2 < r^2 (r = h_p or
+            # max(h_p, h_j)); the target itself is always kept
+            for t in range(ta, tb):
+                p = tgt[t]
+                x0 = pos[p, 0]
+                x1 = pos[p, 1]
+                x2 = pos[p, 2]
+                hp = h_tree[p]
+                op = order[p]
+                if symmetric:
+                    for j in range(mg):
+                        e0 = _mi_abs(gx[j] - x0, Lw[0])
+                        e1 = _mi_abs(gy[j] - x1, Lw[1])
+                        e2 = _mi_abs(gz[j] - x2, Lw[2])
+                        hj = gh[j]
+                        r = hj if hj > hp else hp
+                        tmp[j] = (e0 * e0 + e1 * e1 + e2 * e2) - r * r
+                else:
+                    hp2 = hp * hp
+                    for j in range(mg):
+                        e0 = _mi_abs(gx[j] - x0, Lw[0])
+                        e1 = _mi_abs(gy[j] - x1, Lw[1])
+                        e2 = _mi_abs(gz[j] - x2, Lw[2])
+                        tmp[j] = (e0 * e0 + e1 * e1 + e2 * e2) - hp2
+                nf = 0
+                if w + mg <= wend:
+                    for j in range(mg):
+                        q = gid[j]
+                        buf[w + nf] = q
+                        nf += np.int64((tmp[j] < 0.0) | (q == op))
+                else:  # out of space: count only, the chunk will be repeated
+                    overflow = True
+                    for j in range(mg):
+                        nf += np.int64((tmp[j] < 0.0) | (gid[j] == op))
+                tbeg[t] = w
+                tcnt[t] = nf
+                w += nf
+    if overflow:
+        # enough for a repeat: every target is written with at least mgmax free slots
+        return max(cap + 1, w - base + mgmax)
+    return w - base
 
 
 @njit(cache=True, parallel=True)
-def ball_count_kernel(
-    tgt,
-    symmetric,
-    h_tree,
-    hmax,
-    pos,
-    bc,
-    be,
-    first_child,
-    nxt,
-    start,
-    count,
-    order,
-    Lw,
-    abs2,
-    out_row,
-    counts,
+def nw_chunks_parallel(
+    chunks, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+    first_child, nxt, start, count, order, Lw, abs2, buf, cbase, ccap, tbeg, tcnt, cneed,
 ):
-    """First pass of neighbours_within: number of neighbours of each target."""
-    nt = tgt.shape[0]
-    dummy = np.empty(1, dtype=np.int64)
-    for t in prange(nt):
-        p = tgt[t]
-        counts[out_row[t]] = _ball_walk(
-            p,
-            h_tree[p],
-            symmetric,
-            h_tree,
-            hmax,
-            pos,
-            bc,
-            be,
-            first_child,
-            nxt,
-            start,
-            count,
-            order,
-            Lw,
-            abs2,
-            dummy,
-            -1,
+    """Run :func:`_nw_chunk` for the chunks ``chunks`` in parallel; ``cneed[ch]`` = entries needed."""
+    for q in prange(chunks.shape[0]):
+        ch = chunks[q]
+        cneed[ch] = _nw_chunk(
+            ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+            first_child, nxt, start, count, order, Lw, abs2, buf, cbase[ch], ccap[ch], tbeg, tcnt,
         )
+
+
+@njit(cache=True)
+def nw_chunks_serial(
+    chunks, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+    first_child, nxt, start, count, order, Lw, abs2, buf, cbase, ccap, tbeg, tcnt, cneed,
+):
+    """Serial twin of :func:`nw_chunks_parallel` (no thread start-up cost for small calls)."""
+    for q in range(chunks.shape[0]):
+        ch = chunks[q]
+        cneed[ch] = _nw_chunk(
+            ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+            first_child, nxt, start, count, order, Lw, abs2, buf, cbase[ch], ccap[ch], tbeg, tcnt,
+        )
+
+
+@njit(cache=True)
+def _csr_offsets(rows, tcnt):
+    nt = rows.shape[0]
+    cnt = np.empty(nt, dtype=np.int64)
+    for t in range(nt):
+        cnt[rows[t]] = tcnt[t]
+    offsets = np.empty(nt + 1, dtype=np.int64)
+    offsets[0] = 0
+    for r in range(nt):
+        offsets[r + 1] = offsets[r] + cnt[r]
+    return offsets
 
 
 @njit(cache=True, parallel=True)
-def ball_fill_kernel(
-    tgt,
-    symmetric,
-    h_tree,
-    hmax,
-    pos,
-    bc,
-    be,
-    first_child,
-    nxt,
-    start,
-    count,
-    order,
-    Lw,
-    abs2,
-    out_row,
-    offsets,
-    indices,
-):
-    """Second pass of neighbours_within: fill the CSR rows and sort each ascending."""
-    nt = tgt.shape[0]
-    for t in prange(nt):
+def csr_assemble_parallel(rows, tbeg, tcnt, buf, buf2):
+    """CSR (offsets, indices) with row ``rows[t]`` = ``B[tbeg[t]:tbeg[t]+tcnt[t]]``, where B is the
+    concatenation of ``buf`` and ``buf2`` (the latter holds the chunks that were repeated)."""
+    offsets = _csr_offsets(rows, tcnt)
+    indices = np.empty(offsets[-1], dtype=np.int64)
+    n1 = buf.shape[0]
+    for t in prange(rows.shape[0]):
+        d = offsets[rows[t]]
+        s = tbeg[t]
+        if s < n1:
+            for a in range(tcnt[t]):
+                indices[d + a] = buf[s + a]
+        else:
+            for a in range(tcnt[t]):
+                indices[d + a] = buf2[s - n1 + a]
+    return offsets, indices
+
+
+@njit(cache=True)
+def csr_assemble_serial(rows, tbeg, tcnt, buf, buf2):
+    """Serial twin of :func:`csr_assemble_parallel`."""
+    offsets = _csr_offsets(rows, tcnt)
+    indices = np.empty(offsets[-1], dtype=np.int64)
+    n1 = buf.shape[0]
+    for t in range(rows.shape[0]):
+        d = offsets[rows[t]]
+        s = tbeg[t]
+        if s < n1:
+            for a in range(tcnt[t]):
+                indices[d + a] = buf[s + a]
+        else:
+            for a in range(tcnt[t]):
+                indices[d + a] = buf2[s - n1 + a]
+    return offsets, indices
+
+
+# ------------------------------------------------------------------------------------------------
+# 1D kNN: merge of monotone runs along the sorted line
+# ------------------------------------------------------------------------------------------------
+@njit(cache=True)
+def line_is_sorted(pos):
+    """True if ``pos[:, 0]`` is non-decreasing and the other two components are all zero."""
+    n = pos.shape[0]
+    bad = 0
+    for i in range(n):
+        bad += np.int64(pos[i, 1] != 0.0) + np.int64(pos[i, 2] != 0.0)
+    for i in range(1, n):
+        bad += np.int64(pos[i, 0] < pos[i - 1, 0])
+    return bad == 0
+
+
+@njit(cache=True, inline="always")
+def _line_head(xj, xp, L, want_near):
+    """Squared minimum-image distance of a particle at xj from xp, or inf if the run does not own
+    it: a run owns the particle if the minimum image picks its branch, ``|s|`` (``want_near``) or
+    ``L - |s|``.
+    """
+    a = abs(xj - xp)
+    t = L - a
+    if want_near:
+        return a * a if a <= t else np.inf
+    return t * t if t < a else np.inf
+
+
+@njit(cache=True)
+def knn_line_kernel(tgt, out_row, k, x, L, order, out_d, out_i):
+    """Exact kNN (self first) on a line whose tree positions ``x`` are sorted ascending.
+
+    The squared distance used is exactly the one of the general walk (``d = |s|`` or ``L - |s|``,
+    ``s = x_j - x_p``, whichever is smaller, i.e. :func:`_mi_abs`; ``L = inf`` if not periodic).
+    The other particles split into four runs along which that distance is non-decreasing: to the
+    right of p, the ones whose nearest image is to the right (``j = p+1, p+2, ..``) and the ones whose
+    nearest image is across the periodic boundary (``j = n-1, n-2, ..``); likewise to the left
+    (``j = p-1, ..`` and ``j = 0, 1, ..``).  Repeatedly taking the smallest of the four run heads is
+    an exact k-way merge (O(k) per target).  Distances written are ``sqrt(d*d)`` as in the general
+    search; among exact ties the run order decides.
+    """
+    n = x.shape[0]
+    for t in range(tgt.shape[0]):
         p = tgt[t]
-        o0 = offsets[out_row[t]]
-        nf = _ball_walk(
-            p,
-            h_tree[p],
-            symmetric,
-            h_tree,
-            hmax,
-            pos,
-            bc,
-            be,
-            first_child,
-            nxt,
-            start,
-            count,
-            order,
-            Lw,
-            abs2,
-            indices,
-            o0,
-        )
-        indices[o0 : o0 + nf].sort()
+        row = out_row[t]
+        xp = x[p]
+        out_d[row, 0] = 0.0
+        out_i[row, 0] = order[p]
+        r1 = p + 1
+        r2 = n - 1
+        l1 = p - 1
+        l2 = 0
+        h_r1 = _line_head(x[r1], xp, L, True) if r1 < n else np.inf
+        h_r2 = _line_head(x[r2], xp, L, False) if r2 > p else np.inf
+        h_l1 = _line_head(x[l1], xp, L, True) if l1 >= 0 else np.inf
+        h_l2 = _line_head(x[l2], xp, L, False) if l2 < p else np.inf
+        for a in range(1, k):
+            best = h_r1
+            which = 0
+            if h_l1 < best:
+                best = h_l1
+                which = 1
+            if h_r2 < best:
+                best = h_r2
+                which = 2
+            if h_l2 < best:
+                best = h_l2
+                which = 3
+            out_d[row, a] = np.sqrt(best)
+            if which == 0:
+                out_i[row, a] = order[r1]
+                r1 += 1
+                h_r1 = _line_head(x[r1], xp, L, True) if r1 < n else np.inf
+            elif which == 1:
+                out_i[row, a] = order[l1]
+                l1 -= 1
+                h_l1 = _line_head(x[l1], xp, L, True) if l1 >= 0 else np.inf
+            elif which == 2:
+                out_i[row, a] = order[r2]
+                r2 -= 1
+                h_r2 = _line_head(x[r2], xp, L, False) if r2 > p else np.inf
+            else:
+                out_i[row, a] = order[l2]
+                l2 += 1
+                h_l2 = _line_head(x[l2], xp, L, False) if l2 < p else np.inf
