@@ -5,7 +5,9 @@ rho(r) = 3 M / (4 pi a^3) (1 + r^2/a^2)^(-5/2), potential phi = -G M / sqrt(r^2 
 of the cumulative mass M(r)/M = r^3 / (r^2 + a^2)^(3/2), truncated at ``max_radius`` a (the mass beyond is
 dropped, so the total is still ``mass``); speeds from the isotropic distribution function f(E) ~ (-E)^(7/2) by
 von Neumann rejection of q = v / v_esc with density q^2 (1 - q^2)^(7/2); isotropic directions.  The centre of
-mass and its velocity are removed.  All random numbers come from ``Run.seed``.
+mass and its velocity are removed, and the speeds are rescaled to exact virial equilibrium 2K + W = 0 of the
+realisation (W with the run's softening): a realisation of 10^4 particles is otherwise ~1.6% cold and its
+outer Lagrangian radii contract by ~3% in 10 dynamical times.  All random numbers come from ``Run.seed``.
 
 Two-body problem: relative orbit of semi-major axis a and eccentricity e, started at apocentre
 r = a (1 + e) with speed sqrt(G M (1 - e) / (a (1 + e))) (vis-viva), centre of mass at the box centre and at rest.
@@ -60,9 +62,17 @@ def make_plummer(params: Parameters) -> dict[str, ParticleSet]:
     vel = v[:, None] * directions(n)
     pos -= pos.mean(axis=0)
     vel -= vel.mean(axis=0)
+    mass = np.full(n, ic.mass / n)
+    # A finite realisation is out of virial equilibrium by ~1/sqrt(N) (and by the truncation and the softening):
+    # rescale the speeds so that 2K + W = 0 with W of this realisation and the run's softening.
+    from ...gravity import potential
+
+    w = 0.5 * float(np.sum(mass * potential(pos, mass, params.Gravity.softening, G=G)))
+    k = 0.5 * float(np.sum(mass * np.sum(vel**2, axis=1)))
+    vel *= np.sqrt(-w / (2.0 * k))
     if params.Run.periodic:
         pos += 0.5 * np.asarray(params.Run.box_vector())
-    dm = ParticleSet.from_arrays("dm", pos=pos, vel=vel, mass=np.full(n, ic.mass / n),
+    dm = ParticleSet.from_arrays("dm", pos=pos, vel=vel, mass=mass,
                                  ids=np.arange(1, n + 1, dtype=np.int64))
     return {"dm": dm}
 
