@@ -71,13 +71,22 @@ def clumps(n, rng, nclump=20, a=0.02, L=1.0):
 
 # ----------------------------------------------------------------------------- helpers
 def timed(repeat, f, *args, **kw):
+    """Best wall time of ``repeat`` calls after a warm-up; ``kw['stats']`` keeps the best call's."""
     f(*args, **kw)  # warm-up (compilation, caches)
     best = np.inf
     out = None
+    st = kw.get("stats")
     for _ in range(repeat):
+        if st is not None:
+            kw["stats"] = {}
         t0 = time.perf_counter()
         out = f(*args, **kw)
-        best = min(best, time.perf_counter() - t0)
+        dt = time.perf_counter() - t0
+        if dt < best:
+            best = dt
+            if st is not None:
+                st.clear()
+                st.update(kw["stats"])
     return best, out
 
 
@@ -366,10 +375,44 @@ def main():
     ap.add_argument("--no-pytreegrav", action="store_true")
     ap.add_argument("--target", action="store_true", help="only the 64^3 TreePM target")
     ap.add_argument("--pair", action="store_true", help="only the pair test and its figure")
+    ap.add_argument("--periodic", action="store_true", help="only the periodic part and target")
     args = ap.parse_args()
     if args.pair:
         worst, *_ = pair_test()
         print(f"pair test (32^3 mesh, 0.1 cell - L/2, 8 directions): worst {worst:.2e}")
+        return
+    if args.periodic:
+        cases = [
+            ("uniform", 10**4),
+            ("clumps", 10**4),
+            ("uniform", 10**5),
+            ("clumps", 10**5),
+            ("uniform", 64**3),
+            ("clumps", 64**3),
+        ] + ([("uniform", 10**6)] if args.big else [])
+        prow = periodic(cases, args.repeat, [0.4, 0.5, 0.7])
+        print("\n### Periodic: TreePM vs Ewald (errors on random targets)\n")
+        print(
+            table(
+                [
+                    "distribution",
+                    "N",
+                    "PM grid",
+                    "theta",
+                    "rms err",
+                    "median err",
+                    "99% err",
+                    "time [s]",
+                    "particles/s/core",
+                    "walk [s]",
+                    "PM [s]",
+                    "tree+moments [s]",
+                    "load avg",
+                ],
+                prow,
+            )
+        )
+        target(max(args.repeat, 3))
         return
     if args.target:
         target(max(args.repeat, 3))

@@ -58,7 +58,8 @@ def test_default_grid():
     assert default_pm_grid(16**3) == 32
     assert default_pm_grid(64**3) == 128
     assert default_pm_grid(2) == 16
-    assert default_pm_grid(100**3) == 256
+    assert default_pm_grid(100**3) == 200
+    assert default_pm_grid(10**5) == 96
 
 
 def test_clustered_box_vs_ewald(box):

@@ -66,8 +66,8 @@ _COMMON_DOC = """
         Geometric opening angle: a node of side ``l`` whose centre of mass is offset ``delta``
         from its cell centre is used as a multipole if ``r > l / theta + delta``.
     pm_grid : int, optional
-        PM mesh cells per side (periodic only).  Default :func:`default_pm_grid`: the smallest
-        power of two >= ``2 N^(1/3)`` (and >= 16).
+        PM mesh cells per side (periodic only).  Default :func:`default_pm_grid`: twice the
+        smallest FFT-friendly size >= ``N^(1/3)`` (two cells per mean spacing; >= 16).
     G : float
         Gravitational constant in internal units.
     active : None, (N,) bool or (n,) int array

@@ -156,9 +156,9 @@ def _green(rho_k, ng, L, r_s, p, G, phi_k):
 
 
 @njit(cache=True, parallel=True)
-def _gradient_k(phi_k, ng, L, out):
-    """``out[d] = -i k_d phi_k`` for d = x, y, z; the Nyquist wavenumber of each differentiated
-    axis is set to zero (its derivative is not real-representable)."""
+def _gradient_k(phi_k, ng, L, axis, out):
+    """``out = -i k_axis phi_k``; the Nyquist wavenumber of the differentiated axis is set to
+    zero (its derivative is not real-representable)."""
     nz = phi_k.shape[2]
     kf = 2.0 * math.pi / L
     for i in prange(ng):
@@ -173,10 +173,13 @@ def _gradient_k(phi_k, ng, L, out):
                 ll = l
                 if 2 * l == ng:
                     ll = 0
-                v = -1j * phi_k[i, j, l]
-                out[0, i, j, l] = kf * ii * v
-                out[1, i, j, l] = kf * jj * v
-                out[2, i, j, l] = kf * ll * v
+                if axis == 0:
+                    k = kf * ii
+                elif axis == 1:
+                    k = kf * jj
+                else:
+                    k = kf * ll
+                out[i, j, l] = -1j * k * phi_k[i, j, l]
 
 
 @njit(cache=True, parallel=True)
@@ -291,11 +294,11 @@ def pm_long_range(
     fields = []
     shape = (ng, ng, ng)
     if want_acc and differentiation == "spectral":
-        grad_k = np.empty((3,) + phi_k.shape, dtype=phi_k.dtype)
-        _gradient_k(phi_k, ng, L, grad_k)
-        grad = scipy.fft.irfftn(grad_k, s=shape, axes=(1, 2, 3), workers=workers)
-        del grad_k
-        fields.extend([grad[0], grad[1], grad[2]])
+        tmp = np.empty_like(phi_k)  # one axis at a time keeps the peak memory low
+        for axis in range(3):
+            _gradient_k(phi_k, ng, L, axis, tmp)
+            fields.append(scipy.fft.irfftn(tmp, s=shape, workers=workers))
+        del tmp
     if want_pot or (want_acc and differentiation == "fd4"):
         phi = scipy.fft.irfftn(phi_k, s=shape, workers=workers)
         if want_acc and differentiation == "fd4":

@@ -30,6 +30,7 @@ import time
 
 import numba
 import numpy as np
+import scipy.fft
 import scipy.special
 
 from ..tree import build_tree
@@ -86,18 +87,18 @@ def short_range_polys():
 
 
 def default_pm_grid(n_particles):
-    """Default PM mesh: the smallest power of two >= ``2 N^(1/3)`` (at least 16, so that
-    ``r_cut = 5.6`` cells stays below ``L/2``).
+    """Default PM mesh: ``2 m`` cells per side with ``m`` the smallest FFT-friendly size
+    (``scipy.fft.next_fast_len``: 2^a 3^b 5^c ...) >= ``N^(1/3)``, and at least 16.
 
     Two mesh cells per mean interparticle spacing keep ``r_cut = 4.5 r_s = 5.6`` cells at
-    2.8 interparticle spacings, i.e. ~90 particles inside the short-range sphere of a uniform
-    box; measured to be the fastest choice at equal accuracy (benchmarks/GRAVITY_RESULTS.md).
+    2.8 interparticle spacings (~90 particles inside the short-range sphere of a uniform box);
+    measured faster at equal accuracy than one cell per spacing (benchmarks/GRAVITY_RESULTS.md).
+    Examples: 16^3 -> 32, 10^4 -> 48, 10^5 -> 96, 64^3 -> 128, 100^3 -> 200 particles.  The
+    mesh is even, and at least 16 so that ``r_cut <= L/2``.
     """
-    side = 2.0 * float(n_particles) ** (1.0 / 3.0)
-    ng = 16
-    while ng < side * (1.0 - 1e-12):
-        ng *= 2
-    return ng
+    side = float(n_particles) ** (1.0 / 3.0)
+    m = math.ceil(side * (1.0 - 1e-12))
+    return max(16, 2 * scipy.fft.next_fast_len(max(m, 1), real=True))
 
 
 def target_indices(active, n):
