@@ -22,7 +22,7 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "riemann"
 CASES = [
     ("problem1", 600, 0.2, (0.0125, 0.020, 0.0175)),  # measured 0.0099, 0.0157, 0.0138
     ("problem2", 320, 0.15, (0.014, 0.006, 0.0175)),  # measured 0.0111, 0.0047, 0.0139
-    ("problem3", 320, 0.012, (0.034, 0.013, 0.028)),  # measured 0.0269, 0.0104, 0.0223
+    ("problem3", 320, 0.012, (0.034, 0.013, 0.028)),  # measured 0.0264, 0.0101, 0.0224 (block steps)
 ]
 
 #: total energy (kinetic + thermal) must be conserved to this relative accuracy over problem 1 (issue 2)
