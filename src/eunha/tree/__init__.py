@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from ._build import MAX_LEVEL, build_nodes, morton_keys, wrap_positions
+from ._build import MAX_LEVEL, build_nodes, gather_sorted, morton_keys, wrap_positions
 from ._walk import (
     GROUP_MAX,
     NW_CHUNK_TARGETS,
@@ -212,18 +212,16 @@ def build_tree(
         side *= 1.0 + 1e-9
         origin[:ndim] = lo
         root_half = 0.5 * side
-    keys, icoord = morton_keys(pos_w, ndim, origin, root_half, max_level)
+    keys = morton_keys(pos_w, ndim, origin, root_half, max_level)
     if ndim == 1:
         # the key is a monotone function of x, so sorting by x itself is a valid Morton order
         # (and makes tree.pos[:, 0] exactly non-decreasing, which the 1D kNN relies on)
         order = np.argsort(pos_w[:, 0], kind="stable").astype(np.int64)
     else:
         order = np.argsort(keys, kind="stable").astype(np.int64)
-    keys_s = keys[order]
-    icoord_s = icoord[order]
-    pos_s = np.ascontiguousarray(pos_w[order])
+    keys_s, pos_s = gather_sorted(keys, pos_w, order)
     (center, half, first_child, nxt, start, count, parent, level, bmin, bmax, pleaf) = build_nodes(
-        keys_s, icoord_s, pos_s, ndim, origin, root_half, max_level, int(leaf_size)
+        keys_s, pos_s, ndim, origin, root_half, max_level, int(leaf_size)
     )
     logger.debug("built tree: %d particles, %d nodes, ndim=%d", n, center.shape[0], ndim)
     return Tree(
@@ -278,21 +276,20 @@ def _inverse_order(tree: Tree) -> np.ndarray:
 
 
 def _tree_targets(tree: Tree, targets):
-    """Tree positions of the targets, sorted for locality, and the output row of each."""
+    """Tree positions of the targets, sorted for locality, and the output row of each.
+
+    The inverse permutation is only computed for an explicit target list; ``rows`` may be
+    ``tree.order`` itself (read only).
+    """
     n = tree.order.shape[0]
-    inv = _inverse_order(tree)
     if targets is None:
-        tgt = np.arange(n, dtype=np.int64)
-        rows = tree.order.copy()
-    else:
-        targets = np.asarray(targets, dtype=np.int64).reshape(-1)
-        if targets.size and (targets.min() < 0 or targets.max() >= n):
-            raise IndexError("targets out of range")
-        tp = inv[targets]
-        srt = np.argsort(tp, kind="stable")
-        tgt = np.ascontiguousarray(tp[srt])
-        rows = srt.astype(np.int64)
-    return tgt, rows, inv
+        return np.arange(n, dtype=np.int64), tree.order
+    targets = np.asarray(targets, dtype=np.int64).reshape(-1)
+    if targets.size and (targets.min() < 0 or targets.max() >= n):
+        raise IndexError("targets out of range")
+    tp = _inverse_order(tree)[targets]
+    srt = np.argsort(tp, kind="stable")
+    return np.ascontiguousarray(tp[srt]), srt.astype(np.int64)
 
 
 def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
@@ -346,7 +343,7 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
     k = int(k)
     if k < 1 or k > n:
         raise ValueError(f"k must be in [1, N={n}], got {k}")
-    tgt, rows, _ = _tree_targets(tree, targets)
+    tgt, rows = _tree_targets(tree, targets)
     nt = tgt.shape[0]
     dist = np.empty((nt, k))
     idx = np.empty((nt, k), dtype=np.int64)
@@ -533,7 +530,7 @@ def neighbours_within(
     n = tree.order.shape[0]
     if h.shape[0] != n:
         raise ValueError("h must have one entry per particle")
-    tgt, rows, _ = _tree_targets(tree, targets)
+    tgt, rows = _tree_targets(tree, targets)
     nt = tgt.shape[0]
     if nt == 0:
         return np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.int64)

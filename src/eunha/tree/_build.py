@@ -4,7 +4,8 @@ The build works on Morton keys (bit interleaving of integer coordinates over the
 
 1. :func:`morton_keys` maps every particle into the root cube, quantises each used coordinate to
    ``MAX_LEVEL[ndim]`` bits and interleaves the bits (axis 0 is the most significant bit of every
-   ``ndim``-bit digit).  The keys are sorted outside this module (``numpy.argsort``, O(N log N)).
+   ``ndim``-bit digit).  The keys are sorted outside this module (``numpy.argsort``, O(N log N);
+   in 1D the positions themselves are sorted, which is the same order up to ties of the key).
 2. :func:`build_nodes` cuts the sorted key array into nodes with an explicit stack (no recursion).
    A node is a contiguous range of the sorted particles that shares the first ``level`` digits of
    the key, i.e. lies in one cubic cell of side ``2 * root_half / 2**level``.  A node with more than
@@ -55,9 +56,23 @@ def _spread2(x):
     return x
 
 
+@njit(cache=True, inline="always")
+def _quantise(x, o, scale, nmax):
+    """Integer coordinate ``floor((x - o) * scale)`` clipped to ``[0, nmax - 1]``."""
+    v = (x - o) * scale
+    iv = np.int64(0)
+    if v >= float(nmax):
+        iv = nmax - 1
+    elif v > 0.0:
+        iv = np.int64(v)
+        if iv >= nmax:
+            iv = nmax - 1
+    return iv
+
+
 @njit(cache=True)
 def morton_keys(pos, ndim, origin, root_half, max_level):
-    """Integer coordinates and Morton keys of particles inside the root cube.
+    """Morton keys of particles inside the root cube.
 
     Parameters
     ----------
@@ -71,41 +86,36 @@ def morton_keys(pos, ndim, origin, root_half, max_level):
         Half side of the root cube.
     max_level : int
         Bits per axis; integer coordinates are ``floor((x - origin) / (2 root_half) * 2**max_level)``
-        clipped to ``[0, 2**max_level - 1]``.
+        clipped to ``[0, 2**max_level - 1]`` (:func:`_quantise`).
 
     Returns
     -------
     keys : (N,) int64
-    icoord : (N, 3) int64
-        Integer coordinates (0 on unused axes).
+        Bit-interleaved integer coordinates (axis 0 most significant in every digit).
     """
     n = pos.shape[0]
     keys = np.empty(n, dtype=np.int64)
-    icoord = np.zeros((n, 3), dtype=np.int64)
     nmax = np.int64(1) << max_level
     scale = float(nmax) / (2.0 * root_half)
-    for i in range(n):
-        for a in range(ndim):
-            v = (pos[i, a] - origin[a]) * scale
-            iv = np.int64(0)
-            if v >= float(nmax):
-                iv = nmax - 1
-            elif v > 0.0:
-                iv = np.int64(v)
-                if iv >= nmax:
-                    iv = nmax - 1
-            icoord[i, a] = iv
-        if ndim == 3:
+    o0 = origin[0]
+    o1 = origin[1]
+    o2 = origin[2]
+    if ndim == 3:
+        for i in range(n):
             keys[i] = (
-                (_spread3(icoord[i, 0]) << 2)
-                | (_spread3(icoord[i, 1]) << 1)
-                | _spread3(icoord[i, 2])
+                (_spread3(_quantise(pos[i, 0], o0, scale, nmax)) << 2)
+                | (_spread3(_quantise(pos[i, 1], o1, scale, nmax)) << 1)
+                | _spread3(_quantise(pos[i, 2], o2, scale, nmax))
             )
-        elif ndim == 2:
-            keys[i] = (_spread2(icoord[i, 0]) << 1) | _spread2(icoord[i, 1])
-        else:
-            keys[i] = icoord[i, 0]
-    return keys, icoord
+    elif ndim == 2:
+        for i in range(n):
+            keys[i] = (_spread2(_quantise(pos[i, 0], o0, scale, nmax)) << 1) | _spread2(
+                _quantise(pos[i, 1], o1, scale, nmax)
+            )
+    else:
+        for i in range(n):
+            keys[i] = _quantise(pos[i, 0], o0, scale, nmax)
+    return keys
 
 
 @njit(cache=True)
@@ -114,10 +124,24 @@ def _common_level(ka, kb, ndim, max_level):
     x = ka ^ kb
     if x == 0:
         return max_level
-    # position of the highest set bit
+    # position of the highest set bit (binary search, keys are non-negative int64)
     b = 0
-    while x > 1:
-        x >>= 1
+    if x >> 32:
+        x >>= 32
+        b += 32
+    if x >> 16:
+        x >>= 16
+        b += 16
+    if x >> 8:
+        x >>= 8
+        b += 8
+    if x >> 4:
+        x >>= 4
+        b += 4
+    if x >> 2:
+        x >>= 2
+        b += 2
+    if x >> 1:
         b += 1
     total = ndim * max_level
     lev = (total - 1 - b) // ndim
@@ -126,14 +150,41 @@ def _common_level(ka, kb, ndim, max_level):
 
 
 @njit(cache=True)
-def build_nodes(keys, icoord, pos, ndim, origin, root_half, max_level, leaf_size):
+def _lower_bound(keys, lo, hi, v):
+    """First index in [lo, hi) with keys[index] >= v (keys sorted ascending)."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if keys[mid] < v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def gather_sorted(keys, pos, order):
+    """``keys[order]`` and ``pos[order]`` in one pass (contiguous copies)."""
+    n = order.shape[0]
+    ks = np.empty(n, dtype=np.int64)
+    ps = np.empty((n, 3))
+    for i in range(n):
+        j = order[i]
+        ks[i] = keys[j]
+        ps[i, 0] = pos[j, 0]
+        ps[i, 1] = pos[j, 1]
+        ps[i, 2] = pos[j, 2]
+    return ks, ps
+
+
+@njit(cache=True)
+def build_nodes(keys, pos, ndim, origin, root_half, max_level, leaf_size):
     """Build the pre-ordered, compressed tree from sorted Morton keys.
 
     Parameters
     ----------
     keys : (N,) int64, sorted ascending
-    icoord : (N, 3) int64, integer coordinates in the same (sorted) order
-    pos : (N, 3) float64, positions in the same (sorted) order
+    pos : (N, 3) float64, positions in the same (sorted) order (the integer coordinates of a node's
+        corner are recomputed from its first particle exactly as in :func:`morton_keys`)
     ndim, origin, root_half, max_level : as in :func:`morton_keys`
     leaf_size : int
         Nodes with at most this many particles are leaves.
@@ -144,15 +195,17 @@ def build_nodes(keys, icoord, pos, ndim, origin, root_half, max_level, leaf_size
     level (M,), bmin (M,3), bmax (M,3), particle_leaf (N,)
     """
     n = keys.shape[0]
+    # at most 2 n nodes (every internal node but the root has >= 2 daughters); np.empty does not
+    # touch the memory, and every field of every node is written below
     cap = 2 * n + 1
-    center = np.zeros((cap, 3))
-    half = np.zeros(cap)
-    first_child = np.full(cap, -1, dtype=np.int64)
-    start = np.zeros(cap, dtype=np.int64)
-    count = np.zeros(cap, dtype=np.int64)
-    parent = np.full(cap, -1, dtype=np.int64)
-    level = np.zeros(cap, dtype=np.int64)
-    particle_leaf = np.full(n, -1, dtype=np.int64)
+    center = np.empty((cap, 3))
+    half = np.empty(cap)
+    first_child = np.empty(cap, dtype=np.int64)
+    start = np.empty(cap, dtype=np.int64)
+    count = np.empty(cap, dtype=np.int64)
+    parent = np.empty(cap, dtype=np.int64)
+    level = np.empty(cap, dtype=np.int64)
+    particle_leaf = np.empty(n, dtype=np.int64)
 
     nchild = 1 << ndim
     total_bits = ndim * max_level
@@ -163,6 +216,8 @@ def build_nodes(keys, icoord, pos, ndim, origin, root_half, max_level, leaf_size
     st_p = np.empty(stack_cap, dtype=np.int64)
     bounds = np.empty(nchild + 1, dtype=np.int64)
     unit = 2.0 * root_half / float(np.int64(1) << max_level)
+    nmax = np.int64(1) << max_level
+    qscale = float(nmax) / (2.0 * root_half)
 
     sp = 0
     st_s[0] = 0
@@ -184,10 +239,13 @@ def build_nodes(keys, icoord, pos, ndim, origin, root_half, max_level, leaf_size
         level[node] = lev
         sh = max_level - lev
         cell = np.int64(1) << sh
+        for a in range(3):
+            center[node, a] = 0.0
         for a in range(ndim):
-            corner = (icoord[s, a] >> sh) << sh
+            corner = (_quantise(pos[s, a], origin[a], qscale, nmax) >> sh) << sh
             center[node, a] = origin[a] + (float(corner) + 0.5 * float(cell)) * unit
         half[node] = root_half * (0.5**lev)
+        first_child[node] = -1
         if e - s <= leaf_size or lev >= max_level:
             for j in range(s, e):
                 particle_leaf[j] = node
@@ -196,10 +254,11 @@ def build_nodes(keys, icoord, pos, ndim, origin, root_half, max_level, leaf_size
         shift = total_bits - ndim * (lev + 1)
         prefix = (keys[s] >> (shift + ndim)) << (shift + ndim)
         bounds[0] = s
-        sub = keys[s:e]
+        lo = s
         for v in range(1, nchild):
             thr = prefix | (np.int64(v) << shift)
-            bounds[v] = s + np.searchsorted(sub, thr)
+            lo = _lower_bound(keys, lo, e, thr)
+            bounds[v] = lo
         bounds[nchild] = e
         first_child[node] = node + 1
         # push non-empty daughters in reverse so the first one is popped next (gets index node + 1)

@@ -952,12 +952,15 @@ def _nw_gather(
     cap = sx.shape[0]
     rel = 1.0 + PRUNE_REL
     hs2 = hs * hs * rel + abs2
+    L0 = Lw[0]
+    L1 = Lw[1]
+    L2 = Lw[2]
     m = 0
     node = 0
     while node != -1:
-        g0 = _mi_abs(c0 - bc[node, 0], Lw[0]) - e0 - be[node, 0]
-        g1 = _mi_abs(c1 - bc[node, 1], Lw[1]) - e1 - be[node, 1]
-        g2 = _mi_abs(c2 - bc[node, 2], Lw[2]) - e2 - be[node, 2]
+        g0 = _mi_abs(c0 - bc[node, 0], L0) - e0 - be[node, 0]
+        g1 = _mi_abs(c1 - bc[node, 1], L1) - e1 - be[node, 1]
+        g2 = _mi_abs(c2 - bc[node, 2], L2) - e2 - be[node, 2]
         g0 = g0 if g0 > 0.0 else 0.0
         g1 = g1 if g1 > 0.0 else 0.0
         g2 = g2 if g2 > 0.0 else 0.0
@@ -984,9 +987,9 @@ def _nw_gather(
             y = pos[j, 1]
             z = pos[j, 2]
             hj = h_tree[j]
-            q0 = _mi_abs(x - c0, Lw[0]) - e0
-            q1 = _mi_abs(y - c1, Lw[1]) - e1
-            q2 = _mi_abs(z - c2, Lw[2]) - e2
+            q0 = _mi_abs(x - c0, L0) - e0
+            q1 = _mi_abs(y - c1, L1) - e1
+            q2 = _mi_abs(z - c2, L2) - e2
             q0 = q0 if q0 > 0.0 else 0.0
             q1 = q1 if q1 > 0.0 else 0.0
             q2 = q2 if q2 > 0.0 else 0.0
@@ -998,7 +1001,7 @@ def _nw_gather(
             sz[m] = z
             sh[m] = hj
             sid[m] = order[j]
-            m += np.int64(q0 * q0 + q1 * q1 + q2 * q2 <= t)
+            m += q0 * q0 + q1 * q1 + q2 * q2 <= t
         node = nxt[node]
     return m
 
@@ -1112,6 +1115,11 @@ def _nw_chunk(
     ob = np.empty(mcap, dtype=np.int64)
     cnt = np.empty(257, dtype=np.int64)
     rel = 1.0 + PRUNE_REL
+    # scalars hoisted out of the loops: numba cannot tell LLVM that Lw does not alias the scratch
+    # arrays written in them, and a reload per iteration blocks vectorisation
+    L0 = Lw[0]
+    L1 = Lw[1]
+    L2 = Lw[2]
     w = base
     wend = base + cap
     overflow = False
@@ -1156,13 +1164,48 @@ def _nw_chunk(
         for gi in range(ga, gb):
             ta = gstart[gi]
             tb = gstart[gi + 1]
+            if tb - ta == 1:
+                # a lone target (sparse target sets): its exact test on the super set directly
+                p = tgt[ta]
+                x0 = pos[p, 0]
+                x1 = pos[p, 1]
+                x2 = pos[p, 2]
+                hp = h_tree[p]
+                op = order[p]
+                hp2 = hp * hp
+                for j in range(m):
+                    e0 = _mi_abs(sx[j] - x0, L0)
+                    e1 = _mi_abs(sy[j] - x1, L1)
+                    e2 = _mi_abs(sz[j] - x2, L2)
+                    r2 = hp2
+                    if symmetric:
+                        hj = sh[j]
+                        r = hj if hj > hp else hp
+                        r2 = r * r
+                    tmp[j] = (e0 * e0 + e1 * e1 + e2 * e2) - r2
+                mgmax = max(mgmax, m)
+                nf = 0
+                if w + m <= wend:
+                    o = buf[w:]
+                    for j in range(m):
+                        q = sid[j]
+                        o[nf] = q
+                        nf += (tmp[j] < 0.0) | (q == op)
+                else:
+                    overflow = True
+                    for j in range(m):
+                        nf += (tmp[j] < 0.0) | (sid[j] == op)
+                tbeg[ta] = w
+                tcnt[ta] = nf
+                w += nf
+                continue
             # the group's candidates: those within hg / max(hg, h_j) of its box (order kept)
             d0, d1, d2, f0, f1, f2, hg = _targets_box_h(tgt, ta, tb, pos, h_tree)
             hg2 = hg * hg * rel + abs2
             for j in range(m):
-                q0 = _mi_abs(sx[j] - d0, Lw[0]) - f0
-                q1 = _mi_abs(sy[j] - d1, Lw[1]) - f1
-                q2 = _mi_abs(sz[j] - d2, Lw[2]) - f2
+                q0 = _mi_abs(sx[j] - d0, L0) - f0
+                q1 = _mi_abs(sy[j] - d1, L1) - f1
+                q2 = _mi_abs(sz[j] - d2, L2) - f2
                 q0 = q0 if q0 > 0.0 else 0.0
                 q1 = q1 if q1 > 0.0 else 0.0
                 q2 = q2 if q2 > 0.0 else 0.0
@@ -1178,7 +1221,7 @@ def _nw_chunk(
                 gz[mg] = sz[j]
                 gh[mg] = sh[j]
                 gid[mg] = sid[j]
-                mg += np.int64(tmp[j] <= 0.0)
+                mg += tmp[j] <= 0.0
             mgmax = max(mgmax, mg)
             # every target: the exact pair test, d^2 - r^2 < 0 <=> d^2 < r^2 (r = h_p or
             # max(h_p, h_j)); the target itself is always kept
@@ -1191,29 +1234,32 @@ def _nw_chunk(
                 op = order[p]
                 if symmetric:
                     for j in range(mg):
-                        e0 = _mi_abs(gx[j] - x0, Lw[0])
-                        e1 = _mi_abs(gy[j] - x1, Lw[1])
-                        e2 = _mi_abs(gz[j] - x2, Lw[2])
+                        e0 = _mi_abs(gx[j] - x0, L0)
+                        e1 = _mi_abs(gy[j] - x1, L1)
+                        e2 = _mi_abs(gz[j] - x2, L2)
                         hj = gh[j]
                         r = hj if hj > hp else hp
                         tmp[j] = (e0 * e0 + e1 * e1 + e2 * e2) - r * r
                 else:
                     hp2 = hp * hp
                     for j in range(mg):
-                        e0 = _mi_abs(gx[j] - x0, Lw[0])
-                        e1 = _mi_abs(gy[j] - x1, Lw[1])
-                        e2 = _mi_abs(gz[j] - x2, Lw[2])
+                        e0 = _mi_abs(gx[j] - x0, L0)
+                        e1 = _mi_abs(gy[j] - x1, L1)
+                        e2 = _mi_abs(gz[j] - x2, L2)
                         tmp[j] = (e0 * e0 + e1 * e1 + e2 * e2) - hp2
                 nf = 0
                 if w + mg <= wend:
+                    # branch-free compaction into a view (measured ~2x faster than indexing
+                    # buf[w + nf] directly)
+                    o = buf[w:]
                     for j in range(mg):
                         q = gid[j]
-                        buf[w + nf] = q
-                        nf += np.int64((tmp[j] < 0.0) | (q == op))
+                        o[nf] = q
+                        nf += (tmp[j] < 0.0) | (q == op)
                 else:  # out of space: count only, the chunk will be repeated
                     overflow = True
                     for j in range(mg):
-                        nf += np.int64((tmp[j] < 0.0) | (gid[j] == op))
+                        nf += (tmp[j] < 0.0) | (gid[j] == op)
                 tbeg[t] = w
                 tcnt[t] = nf
                 w += nf
