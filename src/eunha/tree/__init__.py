@@ -36,8 +36,8 @@ from ._walk import (
     csr_assemble_parallel,
     csr_assemble_serial,
     group_bounds,
-    group_nodes,
     knn_groups_kernel,
+    knn_groups_serial,
     knn_line_kernel,
     knn_points_kernel,
     line_is_sorted,
@@ -292,6 +292,11 @@ def _tree_targets(tree: Tree, targets):
     return np.ascontiguousarray(tp[srt]), srt.astype(np.int64)
 
 
+# Below this many (targets x k) the kNN runs serially (a parallel launch costs more than it saves on
+# small calls, and stalls on a loaded machine); results do not depend on it.
+_KNN_PARALLEL_MIN = 1 << 18
+
+
 def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
     """Exact k nearest neighbours of tree particles, counting the particle itself.
 
@@ -358,25 +363,12 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
                         float(_axis_periods(tree)[0]), tree.order, dist, idx)
         return dist, idx
     # groups (targets sharing a filtered candidate list) nested in super-groups (one walk each)
-    gnode_t = group_nodes(tgt, tree.particle_leaf, tree.node_parent, tree.node_count, GROUP_MAX)
-    snode_t = group_nodes(tgt, tree.particle_leaf, tree.node_parent, tree.node_count, SUPER_MAX)
-    gbrk = np.flatnonzero(gnode_t[1:] != gnode_t[:-1]) + 1
-    gstart = np.concatenate(([0], gbrk, [nt])).astype(np.int64)
-    gnode = np.ascontiguousarray(gnode_t[gstart[:-1]])
-    sbrk = np.flatnonzero(snode_t[1:] != snode_t[:-1]) + 1
-    # every super-group boundary is a group boundary (a group node lies inside its super node)
-    sstart = np.searchsorted(gstart, np.concatenate(([0], sbrk, [nt]))).astype(np.int64)
+    gstart, sstart, gnode = group_bounds(
+        tgt, tree.particle_leaf, tree.node_parent, tree.node_count, GROUP_MAX, SUPER_MAX
+    )
     max_groups = int(np.max(np.diff(sstart)))
     max_gsize = int(np.max(np.diff(gstart)))
-    # results are written in tree order (sequential, cache friendly) and then scattered to rows
-    buf_d = np.empty((nt, k))
-    buf_i = np.empty((nt, k), dtype=np.int64)
-    knn_groups_kernel(
-        sstart,
-        gstart,
-        gnode,
-        tgt,
-        k,
+    geo = (
         tree.pos,
         *_node_boxes(tree),
         tree.node_first_child,
@@ -387,13 +379,16 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
         tree.order,
         _axis_periods(tree),
         _abs_slack(tree),
-        buf_d,
-        buf_i,
-        np.arange(nt, dtype=np.int64),
-        max_groups,
-        max_gsize,
-        tree.ndim,
     )
+    if nt * k < _KNN_PARALLEL_MIN or numba.get_num_threads() == 1:
+        knn_groups_serial(sstart, gstart, gnode, tgt, k, *geo, dist, idx, rows, max_groups,
+                          max_gsize, tree.ndim)
+        return dist, idx
+    # results are written in tree order (sequential, cache friendly) and then scattered to rows
+    buf_d = np.empty((nt, k))
+    buf_i = np.empty((nt, k), dtype=np.int64)
+    knn_groups_kernel(sstart, gstart, gnode, tgt, k, *geo, buf_d, buf_i,
+                      np.arange(nt, dtype=np.int64), max_groups, max_gsize, tree.ndim)
     scatter_rows(buf_d, buf_i, rows, dist, idx)
     return dist, idx
 
@@ -542,7 +537,7 @@ def neighbours_within(
         )
     else:
         hmax = np.zeros(1)
-    gstart, sstart = group_bounds(
+    gstart, sstart, _ = group_bounds(
         tgt, tree.particle_leaf, tree.node_parent, tree.node_count, NW_GROUP_MAX, NW_SUPER_MAX
     )
     cstart = chunk_bounds(sstart, gstart, NW_CHUNK_TARGETS)

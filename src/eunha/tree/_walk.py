@@ -129,11 +129,14 @@ def _kth_bound(dd, m, k, lo, hi, nbis):
 @njit(cache=True)
 def _point_d2(pos, a0, n, x, y, z, Lw, dd):
     """dd[j] = squared distance from (x, y, z) to particle a0 + j, j < n; returns max."""
+    L0 = Lw[0]
+    L1 = Lw[1]
+    L2 = Lw[2]
     mx = 0.0
     for j in range(n):
-        d0 = _mi_abs(pos[a0 + j, 0] - x, Lw[0])
-        d1 = _mi_abs(pos[a0 + j, 1] - y, Lw[1])
-        d2 = _mi_abs(pos[a0 + j, 2] - z, Lw[2])
+        d0 = _mi_abs(pos[a0 + j, 0] - x, L0)
+        d1 = _mi_abs(pos[a0 + j, 1] - y, L1)
+        d2 = _mi_abs(pos[a0 + j, 2] - z, L2)
         v = d0 * d0 + d1 * d1 + d2 * d2
         dd[j] = v
         mx = v if v > mx else mx
@@ -165,13 +168,16 @@ def _gather(
     """Copy (SoA) every particle of every leaf whose bounding box is closer than sqrt(thr) to the box
     of centre gc / half-extent ge.  Returns the number of particles found (copied only while they fit
     the buffers: a return value > len(cx) means "grow the buffers and call again")."""
+    L0 = Lw[0]
+    L1 = Lw[1]
+    L2 = Lw[2]
     cap = cx.shape[0]
     m = 0
     node = 0
     while node != -1:
-        g0 = _mi_abs(gc0 - bc[node, 0], Lw[0]) - ge0 - be[node, 0]
-        g1 = _mi_abs(gc1 - bc[node, 1], Lw[1]) - ge1 - be[node, 1]
-        g2 = _mi_abs(gc2 - bc[node, 2], Lw[2]) - ge2 - be[node, 2]
+        g0 = _mi_abs(gc0 - bc[node, 0], L0) - ge0 - be[node, 0]
+        g1 = _mi_abs(gc1 - bc[node, 1], L1) - ge1 - be[node, 1]
+        g2 = _mi_abs(gc2 - bc[node, 2], L2) - ge2 - be[node, 2]
         g0 = g0 if g0 > 0.0 else 0.0
         g1 = g1 if g1 > 0.0 else 0.0
         g2 = g2 if g2 > 0.0 else 0.0
@@ -256,10 +262,13 @@ def _select(p, x, y, z, k, m, hi, rok2, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndi
     valid upper bound on the true k-th d^2 (k-th smallest candidate, inf if m < k).
     ``bk`` is int64 scratch of size >= 2 m + 1, ``dd`` float scratch of size >= m.
     """
+    L0 = Lw[0]
+    L1 = Lw[1]
+    L2 = Lw[2]
     for j in range(m):
-        d0 = _mi_abs(cx[j] - x, Lw[0])
-        d1 = _mi_abs(cy[j] - y, Lw[1])
-        d2 = _mi_abs(cz[j] - z, Lw[2])
+        d0 = _mi_abs(cx[j] - x, L0)
+        d1 = _mi_abs(cy[j] - y, L1)
+        d2 = _mi_abs(cz[j] - z, L2)
         dd[j] = d0 * d0 + d1 * d1 + d2 * d2
     top = rok2 if rok2 < hi else hi
     c = _count_le(dd, m, top)
@@ -289,7 +298,7 @@ def _select(p, x, y, z, k, m, hi, rok2, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndi
     ns = 0
     for j in range(m):
         si[ns] = j
-        ns += np.int64(dd[j] <= top)
+        ns += dd[j] <= top
     for a in range(ns):
         j = si[a]
         q = cid[j]
@@ -344,10 +353,13 @@ def _filter_box(gc0, gc1, gc2, ge0, ge1, ge2, thr, m, sx, sy, sz, sid, Lw, cx, c
 
     Two loops: squared gaps into ``tmp`` (vectorisable), then a branch-free compaction.
     """
+    L0 = Lw[0]
+    L1 = Lw[1]
+    L2 = Lw[2]
     for j in range(m):
-        g0 = _mi_abs(sx[j] - gc0, Lw[0]) - ge0
-        g1 = _mi_abs(sy[j] - gc1, Lw[1]) - ge1
-        g2 = _mi_abs(sz[j] - gc2, Lw[2]) - ge2
+        g0 = _mi_abs(sx[j] - gc0, L0) - ge0
+        g1 = _mi_abs(sy[j] - gc1, L1) - ge1
+        g2 = _mi_abs(sz[j] - gc2, L2) - ge2
         g0 = g0 if g0 > 0.0 else 0.0
         g1 = g1 if g1 > 0.0 else 0.0
         g2 = g2 if g2 > 0.0 else 0.0
@@ -358,7 +370,7 @@ def _filter_box(gc0, gc1, gc2, ge0, ge1, ge2, thr, m, sx, sy, sz, sid, Lw, cx, c
         cy[n] = sy[j]
         cz[n] = sz[j]
         cid[n] = sid[j]
-        n += np.int64(tmp[j] <= thr)
+        n += tmp[j] <= thr
     return n
 
 
@@ -585,6 +597,108 @@ def _knn_super(
     return 0
 
 
+@njit(cache=True)
+def _knn_chunk(
+    ch,
+    sstart,
+    gstart,
+    gnode,
+    tgt,
+    k,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    parent,
+    order,
+    Lw,
+    abs2,
+    out_d,
+    out_i,
+    out_row,
+    max_groups,
+    max_gsize,
+    ndim,
+):
+    """kNN of the super-groups ``ch * _GROUP_CHUNK ..`` (one work chunk of :func:`knn_groups_kernel`)."""
+    cap = _CAP0
+    sx = np.empty(cap)
+    sy = np.empty(cap)
+    sz = np.empty(cap)
+    sid = np.empty(cap, dtype=np.int64)
+    cx = np.empty(cap)
+    cy = np.empty(cap)
+    cz = np.empty(cap)
+    cid = np.empty(cap, dtype=np.int64)
+    dd = np.empty(cap)
+    sd = np.empty(cap)
+    si = np.empty(cap, dtype=np.int64)
+    bk = np.empty(4 * cap + 1, dtype=np.int64)
+    gbox = np.empty((max_groups, 6))
+    grok2 = np.empty(max_groups)
+    fb = np.empty(max_gsize)
+    nsup = sstart.shape[0] - 1
+    c1 = min(nsup, (ch + 1) * _GROUP_CHUNK)
+    for sp in range(ch * _GROUP_CHUNK, c1):
+        while True:
+            need = _knn_super(
+                sstart[sp],
+                sstart[sp + 1],
+                gstart,
+                gnode,
+                tgt,
+                k,
+                pos,
+                bc,
+                be,
+                first_child,
+                nxt,
+                start,
+                count,
+                parent,
+                order,
+                Lw,
+                abs2,
+                out_d,
+                out_i,
+                out_row,
+                sx,
+                sy,
+                sz,
+                sid,
+                cx,
+                cy,
+                cz,
+                cid,
+                dd,
+                sd,
+                si,
+                bk,
+                gbox,
+                grok2,
+                fb,
+                ndim,
+            )
+            if need == 0:
+                break
+            cap = 2 * need
+            sx = np.empty(cap)
+            sy = np.empty(cap)
+            sz = np.empty(cap)
+            sid = np.empty(cap, dtype=np.int64)
+            cx = np.empty(cap)
+            cy = np.empty(cap)
+            cz = np.empty(cap)
+            cid = np.empty(cap, dtype=np.int64)
+            dd = np.empty(cap)
+            sd = np.empty(cap)
+            si = np.empty(cap, dtype=np.int64)
+            bk = np.empty(4 * cap + 1, dtype=np.int64)
+
+
 @njit(cache=True, parallel=True)
 def knn_groups_kernel(
     sstart,
@@ -617,81 +731,88 @@ def knn_groups_kernel(
     column 0 is the particle itself (distance 0), then its k - 1 nearest other particles by
     ascending distance (original indices).
     """
-    nsup = sstart.shape[0] - 1
-    nchunk = (nsup + _GROUP_CHUNK - 1) // _GROUP_CHUNK
+    nchunk = (sstart.shape[0] - 1 + _GROUP_CHUNK - 1) // _GROUP_CHUNK
     for ch in prange(nchunk):
-        cap = _CAP0
-        sx = np.empty(cap)
-        sy = np.empty(cap)
-        sz = np.empty(cap)
-        sid = np.empty(cap, dtype=np.int64)
-        cx = np.empty(cap)
-        cy = np.empty(cap)
-        cz = np.empty(cap)
-        cid = np.empty(cap, dtype=np.int64)
-        dd = np.empty(cap)
-        sd = np.empty(cap)
-        si = np.empty(cap, dtype=np.int64)
-        bk = np.empty(4 * cap + 1, dtype=np.int64)
-        gbox = np.empty((max_groups, 6))
-        grok2 = np.empty(max_groups)
-        fb = np.empty(max_gsize)
-        c1 = min(nsup, (ch + 1) * _GROUP_CHUNK)
-        for sp in range(ch * _GROUP_CHUNK, c1):
-            while True:
-                need = _knn_super(
-                    sstart[sp],
-                    sstart[sp + 1],
-                    gstart,
-                    gnode,
-                    tgt,
-                    k,
-                    pos,
-                    bc,
-                    be,
-                    first_child,
-                    nxt,
-                    start,
-                    count,
-                    parent,
-                    order,
-                    Lw,
-                    abs2,
-                    out_d,
-                    out_i,
-                    out_row,
-                    sx,
-                    sy,
-                    sz,
-                    sid,
-                    cx,
-                    cy,
-                    cz,
-                    cid,
-                    dd,
-                    sd,
-                    si,
-                    bk,
-                    gbox,
-                    grok2,
-                    fb,
-                    ndim,
-                )
-                if need == 0:
-                    break
-                cap = 2 * need
-                sx = np.empty(cap)
-                sy = np.empty(cap)
-                sz = np.empty(cap)
-                sid = np.empty(cap, dtype=np.int64)
-                cx = np.empty(cap)
-                cy = np.empty(cap)
-                cz = np.empty(cap)
-                cid = np.empty(cap, dtype=np.int64)
-                dd = np.empty(cap)
-                sd = np.empty(cap)
-                si = np.empty(cap, dtype=np.int64)
-                bk = np.empty(4 * cap + 1, dtype=np.int64)
+        _knn_chunk(
+            ch,
+            sstart,
+            gstart,
+            gnode,
+            tgt,
+            k,
+            pos,
+            bc,
+            be,
+            first_child,
+            nxt,
+            start,
+            count,
+            parent,
+            order,
+            Lw,
+            abs2,
+            out_d,
+            out_i,
+            out_row,
+            max_groups,
+            max_gsize,
+            ndim,
+        )
+
+
+@njit(cache=True)
+def knn_groups_serial(
+    sstart,
+    gstart,
+    gnode,
+    tgt,
+    k,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    parent,
+    order,
+    Lw,
+    abs2,
+    out_d,
+    out_i,
+    out_row,
+    max_groups,
+    max_gsize,
+    ndim,
+):
+    """Serial twin of :func:`knn_groups_kernel` (no thread start-up cost for small calls)."""
+    nchunk = (sstart.shape[0] - 1 + _GROUP_CHUNK - 1) // _GROUP_CHUNK
+    for ch in range(nchunk):
+        _knn_chunk(
+            ch,
+            sstart,
+            gstart,
+            gnode,
+            tgt,
+            k,
+            pos,
+            bc,
+            be,
+            first_child,
+            nxt,
+            start,
+            count,
+            parent,
+            order,
+            Lw,
+            abs2,
+            out_d,
+            out_i,
+            out_row,
+            max_groups,
+            max_gsize,
+            ndim,
+        )
 
 
 @njit(cache=True, parallel=True)
@@ -851,11 +972,12 @@ def group_bounds(tgt, particle_leaf, parent, count, gmax, smax):
     The group of a target is the largest ancestor-or-self of its leaf with at most ``gmax``
     particles, its super-group the largest with at most ``smax >= gmax``.  Returns ``gstart``
     (groups: targets ``tgt[gstart[g]:gstart[g+1]]``) and ``sstart`` (super-groups: groups
-    ``sstart[s]:sstart[s+1]``).
+    ``sstart[s]:sstart[s+1]``) and ``gnode`` (the node of every group).
     """
     nt = tgt.shape[0]
     gstart = np.empty(nt + 1, dtype=np.int64)
     sstart = np.empty(nt + 1, dtype=np.int64)
+    gnode = np.empty(nt, dtype=np.int64)
     ng = 0
     ns = 0
     prev_g = -1
@@ -880,11 +1002,12 @@ def group_bounds(tgt, particle_leaf, parent, count, gmax, smax):
             ns += 1
             prev_s = node
         gstart[ng] = t
+        gnode[ng] = g
         ng += 1
         prev_g = g
     gstart[ng] = nt
     sstart[ns] = ng
-    return gstart[: ng + 1].copy(), sstart[: ns + 1].copy()
+    return gstart[: ng + 1].copy(), sstart[: ns + 1].copy(), gnode[:ng].copy()
 
 
 @njit(cache=True)
