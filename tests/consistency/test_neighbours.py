@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+import eunha.tree
 from eunha.tree import build_tree, knn, knn_points, neighbours_within
 
 # The k-th distance must agree with cKDTree to round-off: both compute sqrt(sum dx^2) in float64.
@@ -210,10 +211,17 @@ def test_neighbours_within_brute_force(ndim, periodic):
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
-def test_thread_count_invariance():
+@pytest.mark.parametrize("force_parallel", [False, True])
+def test_thread_count_invariance(monkeypatch, force_parallel):
+    """Identical results for 1 and 2 threads, on the serial small-call paths and (forced) on the
+    parallel ones, including a target subset and the gather mode."""
+    if force_parallel:
+        monkeypatch.setattr(eunha.tree, "_NW_PARALLEL_MIN", 0)
+        monkeypatch.setattr(eunha.tree, "_KNN_PARALLEL_MIN", 0)
     rng = np.random.default_rng(SEED + 99)
     box = 1.0
     pos = _particles("clustered", 3000, 3, rng, box)
+    sub = rng.permutation(3000)[:700]
     old = numba.get_num_threads()
     results = []
     try:
@@ -223,8 +231,96 @@ def test_thread_count_invariance():
             d, i = knn(tree, 32)
             dp, ip = knn_points(tree, pos[:100] + 0.001, 20)
             off, ind = neighbours_within(tree, d[:, -1], symmetric=True)
-            results.append((d, i, dp, ip, off, ind))
+            offs, inds = neighbours_within(tree, d[:, -1], targets=sub, symmetric=True)
+            offg, indg = neighbours_within(tree, d[:, -1], targets=sub, symmetric=False)
+            results.append((d, i, dp, ip, off, ind, offs, inds, offg, indg))
     finally:
         numba.set_num_threads(old)
     for a, b in zip(results[0], results[1]):
         np.testing.assert_array_equal(a, b)
+
+
+def _check_lists(off, ind, ref, targets):
+    assert off.dtype == np.int64 and ind.dtype == np.int64
+    assert off.shape == (len(targets) + 1,) and off[0] == 0 and off[-1] == ind.shape[0]
+    for q, t in enumerate(targets):
+        np.testing.assert_array_equal(ind[off[q] : off[q + 1]], np.flatnonzero(ref[t]))
+
+
+@pytest.mark.parametrize("storage", ["tree_order", "shuffled"])
+@pytest.mark.parametrize("n", [50, 1500])
+def test_neighbours_within_storage_order(storage, n):
+    """Rows are sorted ascending whether the particles are stored in tree order (the candidates
+    then come ascending and are not sorted) or shuffled (insertion sort for short candidate lists,
+    radix sort for long ones); zero radii keep only the particle itself (gather)."""
+    rng = np.random.default_rng(SEED + n)
+    box = 1.0
+    pos = _particles("uniform", n, 3, rng, box)
+    order = build_tree(pos, box=box, periodic=True).order
+    pos = pos[order] if storage == "tree_order" else pos[rng.permutation(n)]
+    tree = build_tree(pos, box=box, periodic=True)
+    if storage == "tree_order":
+        assert np.array_equal(tree.order, np.arange(n))
+    pw = np.empty_like(tree.pos)
+    pw[tree.order] = tree.pos
+    h = knn(tree, 20)[0][:, -1] * rng.uniform(0.7, 1.5, n)
+    h[:5] = 0.0
+    targets = np.arange(n)
+    for symmetric in (True, False):
+        ref = _brute_within(pw, 3, box, True, h, symmetric)
+        off, ind = neighbours_within(tree, h, symmetric=symmetric)
+        _check_lists(off, ind, ref, targets)
+    off, ind = neighbours_within(tree, h, symmetric=False)
+    assert all(off[t + 1] - off[t] == 1 and ind[off[t]] == t for t in range(5))
+
+
+def test_neighbours_within_targets_and_repeats(monkeypatch):
+    """Scrambled targets with repeats, an empty target list, and chunks whose output slice is too
+    small (forced by a one-slot estimate: they are repeated into a second buffer) all give the
+    reference lists."""
+    rng = np.random.default_rng(SEED + 5)
+    n, box = 2000, 1.0
+    pos = _particles("clustered", n, 3, rng, box)
+    tree = build_tree(pos, box=box, periodic=False)
+    h = knn(tree, 40)[0][:, -1] * rng.uniform(0.6, 1.6, n)
+    ref = _brute_within(pos, 3, box, False, h, True)
+    targets = rng.integers(0, n, 900)  # scrambled, with repeats
+    off0, ind0 = neighbours_within(tree, h, targets=targets)
+    _check_lists(off0, ind0, ref, targets)
+    off, ind = neighbours_within(tree, h, targets=np.empty(0, dtype=np.int64))
+    assert off.tolist() == [0] and ind.shape == (0,)
+    monkeypatch.setattr(eunha.tree, "NW_CHUNK_TARGETS", 64)
+    monkeypatch.setitem(eunha.tree._nw_est, "symmetric", 1)
+    off1, ind1 = neighbours_within(tree, h, targets=targets)
+    np.testing.assert_array_equal(off1, off0)
+    np.testing.assert_array_equal(ind1, ind0)
+    with pytest.raises(IndexError):
+        neighbours_within(tree, h, targets=[n])
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+@pytest.mark.parametrize("n,k", [(40, 40), (40, 31), (41, 7), (500, 12)])
+def test_knn_line(periodic, n, k):
+    """1D kNN by the merge of monotone runs (tree.pos is sorted by x in 1D): particles crowded at
+    both ends of the box (neighbours across the periodic boundary, both ways) plus uniform ones,
+    exact duplicates, k up to N (pair distances up to half the box: both branches of the minimum
+    image on both sides)."""
+    rng = np.random.default_rng(SEED + n + k)
+    box = 2.0
+    pos = np.zeros((n, 3))
+    third = n // 3
+    pos[:third, 0] = rng.uniform(0.0, 0.1, third)
+    pos[third : 2 * third, 0] = rng.uniform(1.85, 2.0, third)
+    pos[2 * third :, 0] = rng.uniform(0.0, box, n - 2 * third)  # pair distances up to L/2
+    pos[1, 0] = pos[0, 0]  # exact duplicate
+    tree = build_tree(pos, ndim=1, box=box, periodic=periodic)
+    assert np.all(np.diff(tree.pos[:, 0]) >= 0.0)
+    dist, idx = knn(tree, k)
+    dref, iref = _reference_knn(pos, 1, box, periodic, k)
+    assert np.all(idx[:, 0] == np.arange(n))
+    _check_knn(dist[2:], idx[2:], dref[2:], iref[2:], k)  # rows 0, 1: a tie at distance 0
+    assert np.all(dist[:2, :2] == 0.0) and set(idx[0, :2]) == {0, 1} == set(idx[1, :2])
+    targets = rng.permutation(n)[: n // 2]
+    d2, i2 = knn(tree, k, targets)
+    np.testing.assert_array_equal(d2, dist[targets])
+    np.testing.assert_array_equal(i2, idx[targets])

@@ -75,6 +75,8 @@ def test_structure(kind, ndim, periodic):
         assert np.all(tree.pos[:, :ndim] >= 0.0) and np.all(tree.pos[:, :ndim] < box)
     np.testing.assert_allclose(tree.pos, ref[tree.order], rtol=0, atol=1e-12 * box)
     assert np.all(tree.pos[:, ndim:] == 0.0)
+    if ndim == 1:  # the 1D tree order is sorted by x (the 1D kNN merges runs along it)
+        assert np.all(np.diff(tree.pos[:, 0]) >= 0.0)
 
     # root covers everything
     assert parent[0] == -1 and start[0] == 0 and count[0] == n

@@ -547,7 +547,9 @@ def neighbours_within(
     est = _nw_est[key]
     cbase = ct[:-1] * est
     ccap = np.diff(ct) * est
-    buf = np.empty(nt * est, dtype=np.int64)
+    # lists are staged as int32 when the indices fit (half the memory traffic)
+    stage = np.int32 if n < 2**31 else np.int64
+    buf = np.empty(nt * est, dtype=stage)
     tbeg = np.empty(nt, dtype=np.int64)
     tcnt = np.empty(nt, dtype=np.int64)
     cneed = np.empty(nch, dtype=np.int64)
@@ -578,7 +580,7 @@ def neighbours_within(
         base2[over] = np.concatenate(([0], np.cumsum(cneed[over])[:-1]))
         cap2 = np.zeros(nch, dtype=np.int64)
         cap2[over] = cneed[over]
-        buf2 = np.empty(int(cneed[over].sum()), dtype=np.int64)
+        buf2 = np.empty(int(cneed[over].sum()), dtype=stage)
         run(over.astype(np.int64), cstart, sstart, gstart, tgt, symmetric, True, *geo, buf2,
             base2, cap2, tbeg, tcnt, cneed)
         for ch in over:

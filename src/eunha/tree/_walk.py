@@ -960,9 +960,6 @@ NW_SUPER_MAX = 128
 NW_CHUNK_TARGETS = 1024
 # Initial size of the per-chunk candidate buffers (grown on demand).
 _NW_CAP0 = 1024
-# Bits of the candidate slot in the packed (original index, slot) sort keys.
-_SLOT_BITS = 16
-_SLOT_MASK = (1 << _SLOT_BITS) - 1
 
 
 @njit(cache=True)
@@ -1130,12 +1127,38 @@ def _nw_gather(
 
 
 @njit(cache=True)
+def _bit_length(x):
+    """Number of bits of a non-negative int64 (0 for 0)."""
+    b = 0
+    if x >> 32:
+        x >>= 32
+        b += 32
+    if x >> 16:
+        x >>= 16
+        b += 16
+    if x >> 8:
+        x >>= 8
+        b += 8
+    if x >> 4:
+        x >>= 4
+        b += 4
+    if x >> 2:
+        x >>= 2
+        b += 2
+    if x >> 1:
+        x >>= 1
+        b += 1
+    return b + x
+
+
+@njit(cache=True)
 def _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt):
     """Sort the SoA candidates (sx, .., sid)[:m] by ascending original index into (tx, .., tid).
 
     Returns False (and leaves everything untouched) if the indices are already ascending, True
-    otherwise.  Indices are distinct; keys ``(id - min) << 16 | slot`` are sorted by an LSD radix sort
-    on 8-bit digits of ``id - min`` (insertion sort for short lists, ``argsort`` beyond 2^16 slots).
+    otherwise.  Indices are distinct; the keys ``(id - min) << sb | slot`` (``sb`` = bits of the
+    slot) are sorted by insertion (m <= 32) or by an LSD radix sort on 8-bit digits of ``id - min``;
+    ``argsort`` only if a key would not fit 62 bits (N > 2^31).
     Scratch: ka, kb (int64, >= m), cnt (int64, >= 257).
     """
     if m <= 1:
@@ -1145,52 +1168,48 @@ def _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt):
     ndesc = 0
     for a in range(1, m):
         v = sid[a]
-        ndesc += np.int64(v < sid[a - 1])
+        ndesc += v < sid[a - 1]
         lo = min(lo, v)
         hi = max(hi, v)
     if ndesc == 0:
         return False
-    if m > _SLOT_MASK:
-        perm = np.argsort(sid[:m])
-        for a in range(m):
-            j = perm[a]
-            tx[a] = sx[j]
-            ty[a] = sy[j]
-            tz[a] = sz[j]
-            th[a] = sh[j]
-            tid[a] = sid[j]
-        return True
+    sb = _bit_length(m - 1)
+    nbits = _bit_length(hi - lo)
     src = ka
     dst = kb
-    for a in range(m):
-        src[a] = ((sid[a] - lo) << _SLOT_BITS) | a
-    if m <= 32:
-        for a in range(1, m):
-            v = src[a]
-            b = a
-            while b > 0 and src[b - 1] > v:
-                src[b] = src[b - 1]
-                b -= 1
-            src[b] = v
+    if sb + nbits > 62:
+        perm = np.argsort(sid[:m])
+        for a in range(m):
+            src[a] = perm[a]
+        sb = 62
     else:
-        span = hi - lo
-        shift = _SLOT_BITS
-        while (span >> (shift - _SLOT_BITS)) > 0:
-            for b in range(257):
-                cnt[b] = 0
-            for a in range(m):
-                cnt[((src[a] >> shift) & 255) + 1] += 1
-            for b in range(256):
-                cnt[b + 1] += cnt[b]
-            for a in range(m):
+        for a in range(m):
+            src[a] = ((sid[a] - lo) << sb) | a
+        if m <= 32:
+            for a in range(1, m):
                 v = src[a]
-                q = (v >> shift) & 255
-                dst[cnt[q]] = v
-                cnt[q] += 1
-            src, dst = dst, src
-            shift += 8
+                b = a
+                while b > 0 and src[b - 1] > v:
+                    src[b] = src[b - 1]
+                    b -= 1
+                src[b] = v
+        else:
+            for shift in range(sb, sb + nbits, 8):
+                for b in range(257):
+                    cnt[b] = 0
+                for a in range(m):
+                    cnt[((src[a] >> shift) & 255) + 1] += 1
+                for b in range(256):
+                    cnt[b + 1] += cnt[b]
+                for a in range(m):
+                    v = src[a]
+                    q = (v >> shift) & 255
+                    dst[cnt[q]] = v
+                    cnt[q] += 1
+                src, dst = dst, src
+    mask = (np.int64(1) << sb) - 1
     for a in range(m):
-        j = src[a] & _SLOT_MASK
+        j = src[a] & mask
         tx[a] = sx[j]
         ty[a] = sy[j]
         tz[a] = sz[j]
