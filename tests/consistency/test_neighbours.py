@@ -274,6 +274,27 @@ def test_neighbours_within_storage_order(storage, n):
     assert all(off[t + 1] - off[t] == 1 and ind[off[t]] == t for t in range(5))
 
 
+@pytest.mark.parametrize("ndim", [1, 3])
+def test_neighbours_within_knn_radius(ndim):
+    """With h straight from knn the k-th neighbour sits at r = h exactly: the gather list holds the
+    particle and its k - 2 nearest (no ties in a uniform set), and the symmetric lists are the
+    brute-force r < max(h_i, h_j) ones (r computed as knn reports it, no rounding slack)."""
+    rng = np.random.default_rng(SEED + 11 * ndim)
+    n, k, box = 800, 12 * ndim, 1.0
+    pos = _particles("uniform", n, ndim, rng, box)
+    tree = build_tree(pos, ndim=ndim, box=box, periodic=True)
+    dist, idx = knn(tree, k)
+    h = dist[:, -1]
+    offg, indg = neighbours_within(tree, h, symmetric=False)
+    assert np.all(np.diff(offg) == k - 1)
+    for t in range(n):
+        np.testing.assert_array_equal(indg[offg[t] : offg[t + 1]], np.sort(idx[t, : k - 1]))
+    pw = np.empty_like(tree.pos)
+    pw[tree.order] = tree.pos
+    _check_lists(*neighbours_within(tree, h), _brute_within(pw, ndim, box, True, h, True),
+                 np.arange(n))
+
+
 def test_neighbours_within_targets_and_repeats(monkeypatch):
     """Scrambled targets with repeats, an empty target list, and chunks whose output slice is too
     small (forced by a one-slot estimate: they are repeated into a second buffer) all give the

@@ -7,7 +7,7 @@ import pytest
 
 from eunha.tree import build_tree, tree_node_hmax
 from eunha.tree._build import MAX_LEVEL
-from eunha.tree._walk import min_image
+from eunha.tree._walk import min_image, support_sq
 
 # Cells are built from exact powers of two of the root half side; a few ulp of the coordinates.
 CELL_TOL = 1e-12
@@ -187,3 +187,20 @@ def test_min_image():
         assert (dx - r) / L == pytest.approx(round((dx - r) / L), abs=1e-12)
     assert min_image(5.3, L, False) == 5.3
     assert min_image(5.3, 0.0, True) == 5.3
+
+
+def test_support_sq():
+    """d2 < support_sq(h) exactly when sqrt(d2) < h (the range-search pair test)."""
+    rng = np.random.default_rng(SEED + 2)
+    h = np.concatenate([rng.uniform(1e-3, 10.0, 2000), [1e-160, 3.0, 0.0, -1.0, np.inf]])
+    y = support_sq(h)
+    assert y[-3] == 0.0 and y[-2] == 0.0 and y[-1] == np.inf
+    assert np.isnan(support_sq(np.array([np.nan]))[0])
+    fin = np.isfinite(y) & (h > 0)
+    # y itself is at or beyond the radius, the next float below is inside it
+    assert np.all(np.sqrt(y[fin]) >= h[fin])
+    below = np.nextafter(y[fin], -np.inf)
+    assert np.all(np.sqrt(below) < h[fin])
+    # squares of the radii themselves: d2 = fl(h^2) is inside iff sqrt(fl(h^2)) < h
+    d2 = h[fin] ** 2
+    np.testing.assert_array_equal(d2 < y[fin], np.sqrt(d2) < h[fin])

@@ -46,6 +46,7 @@ from ._walk import (
     nw_chunks_parallel,
     nw_chunks_serial,
     scatter_rows,
+    support_sq,
 )
 
 __all__ = [
@@ -506,7 +507,11 @@ def neighbours_within(
     indices : (offsets[-1],) int64
         Neighbours of the t-th target are ``indices[offsets[t]:offsets[t + 1]]``: original indices,
         sorted ascending, always including the target itself.  Distances are minimum-image if
-        periodic; the pair test is exactly ``sum_a dx_a^2 < max(h_i, h_j)^2`` (resp. ``h_i^2``).
+        periodic.  The pair test is exactly ``r_ij < max(h_i, h_j)`` (resp. ``r_ij < h_i``) for
+        ``r_ij = sqrt(sum_a dx_a^2)`` computed as :func:`knn` reports it, so with ``h`` from
+        ``knn`` the k-th neighbour (at ``r = h``) is outside the particle's own radius; it is
+        evaluated on squared distances against the thresholds of
+        :func:`eunha.tree._walk.support_sq` (no square root per pair).
 
     Notes
     -----
@@ -557,7 +562,7 @@ def neighbours_within(
     run = nw_chunks_parallel if parallel else nw_chunks_serial
     bc, be = _node_boxes(tree)
     geo = (
-        h_tree,
+        support_sq(h_tree),
         hmax,
         tree.pos,
         bc,

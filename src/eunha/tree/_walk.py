@@ -1029,7 +1029,7 @@ def chunk_bounds(sstart, gstart, chunk_targets):
 
 @njit(cache=True)
 def _targets_box_h(tgt, t0, t1, pos, h_tree):
-    """Bounding box (centre, half extent) of targets tgt[t0:t1] and their largest h."""
+    """Bounding box (centre, half extent) of targets tgt[t0:t1] and their largest ``h_tree``."""
     lo0 = np.inf
     lo1 = np.inf
     lo2 = np.inf
@@ -1059,19 +1059,21 @@ def _targets_box_h(tgt, t0, t1, pos, h_tree):
 
 @njit(cache=True)
 def _nw_gather(
-    c0, c1, c2, e0, e1, e2, hs, symmetric, h_tree, hmax, pos, bc, be, first_child, nxt, start,
+    c0, c1, c2, e0, e1, e2, hs2, symmetric, h2_tree, hmax, pos, bc, be, first_child, nxt, start,
     count, order, Lw, abs2, sx, sy, sz, sh, sid,
 ):
-    """Candidates of a super-group of box (c, e) and largest target radius hs.
+    """Candidates of a super-group of box (c, e) whose targets have squared radii <= hs2.
 
-    Opens every node whose bounding box is within ``hs`` (gather) or ``max(hs, hmax[node])``
-    (symmetric) of the box; keeps the particles j of opened leaves within ``hs`` / ``max(hs, h_j)`` of
-    the box (with the conservative slack), in tree order, as SoA (x, y, z, h, original index).
-    Returns the number kept; a value > len(sx) means the buffers are too small (nothing valid).
+    Opens every node whose bounding box is within ``sqrt(hs2)`` (gather) or
+    ``max(sqrt(hs2), hmax[node])`` (symmetric) of the box; keeps the particles j of opened leaves
+    within ``sqrt(hs2)`` / ``sqrt(max(hs2, h2_j))`` of the box (all with the conservative slack), in
+    tree order, as SoA (x, y, z, h2, original index).  ``h2_tree`` are the squared pair thresholds
+    of :func:`support_sq`.  Returns the number kept; a value > len(sx) means the buffers are too
+    small (nothing valid).
     """
     cap = sx.shape[0]
     rel = 1.0 + PRUNE_REL
-    hs2 = hs * hs * rel + abs2
+    ths = hs2 * rel + abs2
     L0 = Lw[0]
     L1 = Lw[1]
     L2 = Lw[2]
@@ -1084,11 +1086,12 @@ def _nw_gather(
         g0 = g0 if g0 > 0.0 else 0.0
         g1 = g1 if g1 > 0.0 else 0.0
         g2 = g2 if g2 > 0.0 else 0.0
-        thr = hs2
+        thr = ths
         if symmetric:
             hm = hmax[node]
-            if hm > hs:
-                thr = hm * hm * rel + abs2
+            hm2 = hm * hm
+            if hm2 > hs2:
+                thr = hm2 * rel + abs2
         if g0 * g0 + g1 * g1 + g2 * g2 > thr:
             node = nxt[node]
             continue
@@ -1106,24 +1109,55 @@ def _nw_gather(
             x = pos[j, 0]
             y = pos[j, 1]
             z = pos[j, 2]
-            hj = h_tree[j]
+            h2j = h2_tree[j]
             q0 = _mi_abs(x - c0, L0) - e0
             q1 = _mi_abs(y - c1, L1) - e1
             q2 = _mi_abs(z - c2, L2) - e2
             q0 = q0 if q0 > 0.0 else 0.0
             q1 = q1 if q1 > 0.0 else 0.0
             q2 = q2 if q2 > 0.0 else 0.0
-            t = hs2
-            if symmetric and hj > hs:
-                t = hj * hj * rel + abs2
+            t = ths
+            if symmetric and h2j > hs2:
+                t = h2j * rel + abs2
             sx[m] = x
             sy[m] = y
             sz[m] = z
-            sh[m] = hj
+            sh[m] = h2j
             sid[m] = order[j]
             m += q0 * q0 + q1 * q1 + q2 * q2 <= t
         node = nxt[node]
     return m
+
+
+@njit(cache=True)
+def support_sq(h):
+    """Squared pair thresholds: ``y_i`` = the smallest float64 with ``sqrt(y_i) >= h_i``.
+
+    Since the correctly rounded ``sqrt`` is monotone, ``d2 < y_i`` holds exactly when
+    ``sqrt(d2) < h_i``: comparing squared distances with ``y`` decides ``r_ij < h_i`` for the
+    distance ``r_ij = sqrt(sum dx^2)`` as :func:`eunha.tree.knn` reports it (so the k-th nearest
+    particle, at ``r = h``, is never inside its own radius), without a square root per pair.
+    ``h <= 0`` gives 0 (only the particle itself), ``h = inf`` gives inf, NaN gives NaN.
+    """
+    n = h.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        hi = h[i]
+        if hi > 0.0 and hi < np.inf:
+            y = hi * hi
+            while np.sqrt(y) < hi:
+                y = np.nextafter(y, np.inf)
+            while y > 0.0:
+                yp = np.nextafter(y, -np.inf)
+                if np.sqrt(yp) < hi:
+                    break
+                y = yp
+            out[i] = y
+        elif hi <= 0.0:
+            out[i] = 0.0
+        else:
+            out[i] = hi  # inf or NaN
+    return out
 
 
 @njit(cache=True)
@@ -1220,7 +1254,7 @@ def _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt):
 
 @njit(cache=True)
 def _nw_chunk(
-    ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+    ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
     first_child, nxt, start, count, order, Lw, abs2, buf, base, cap, tbeg, tcnt,
 ):
     """Neighbour lists of the targets of chunk ``ch``, written consecutively to ``buf[base:]``.
@@ -1269,10 +1303,10 @@ def _nw_chunk(
     for sp in range(cstart[ch], cstart[ch + 1]):
         ga = sstart[sp]
         gb = sstart[sp + 1]
-        c0, c1, c2, e0, e1, e2, hs = _targets_box_h(tgt, gstart[ga], gstart[gb], pos, h_tree)
+        c0, c1, c2, e0, e1, e2, hs2 = _targets_box_h(tgt, gstart[ga], gstart[gb], pos, h2_tree)
         while True:
             m = _nw_gather(
-                c0, c1, c2, e0, e1, e2, hs, symmetric, h_tree, hmax, pos, bc, be, first_child,
+                c0, c1, c2, e0, e1, e2, hs2, symmetric, h2_tree, hmax, pos, bc, be, first_child,
                 nxt, start, count, order, Lw, abs2, sx, sy, sz, sh, sid,
             )
             if m <= mcap:
@@ -1312,18 +1346,16 @@ def _nw_chunk(
                 x0 = pos[p, 0]
                 x1 = pos[p, 1]
                 x2 = pos[p, 2]
-                hp = h_tree[p]
+                hp2 = h2_tree[p]
                 op = order[p]
-                hp2 = hp * hp
                 for j in range(m):
                     e0 = _mi_abs(sx[j] - x0, L0)
                     e1 = _mi_abs(sy[j] - x1, L1)
                     e2 = _mi_abs(sz[j] - x2, L2)
                     r2 = hp2
                     if symmetric:
-                        hj = sh[j]
-                        r = hj if hj > hp else hp
-                        r2 = r * r
+                        h2j = sh[j]
+                        r2 = h2j if h2j > hp2 else hp2
                     tmp[j] = (e0 * e0 + e1 * e1 + e2 * e2) - r2
                 mgmax = max(mgmax, m)
                 nf = 0
@@ -1342,8 +1374,8 @@ def _nw_chunk(
                 w += nf
                 continue
             # the group's candidates: those within hg / max(hg, h_j) of its box (order kept)
-            d0, d1, d2, f0, f1, f2, hg = _targets_box_h(tgt, ta, tb, pos, h_tree)
-            hg2 = hg * hg * rel + abs2
+            d0, d1, d2, f0, f1, f2, hg2 = _targets_box_h(tgt, ta, tb, pos, h2_tree)
+            thg = hg2 * rel + abs2
             for j in range(m):
                 q0 = _mi_abs(sx[j] - d0, L0) - f0
                 q1 = _mi_abs(sy[j] - d1, L1) - f1
@@ -1351,10 +1383,10 @@ def _nw_chunk(
                 q0 = q0 if q0 > 0.0 else 0.0
                 q1 = q1 if q1 > 0.0 else 0.0
                 q2 = q2 if q2 > 0.0 else 0.0
-                hj = sh[j]
-                thr = hg2
-                if symmetric and hj > hg:
-                    thr = hj * hj * rel + abs2
+                h2j = sh[j]
+                thr = thg
+                if symmetric and h2j > hg2:
+                    thr = h2j * rel + abs2
                 tmp[j] = q0 * q0 + q1 * q1 + q2 * q2 - thr
             mg = 0
             for j in range(m):
@@ -1365,25 +1397,24 @@ def _nw_chunk(
                 gid[mg] = sid[j]
                 mg += tmp[j] <= 0.0
             mgmax = max(mgmax, mg)
-            # every target: the exact pair test, d^2 - r^2 < 0 <=> d^2 < r^2 (r = h_p or
-            # max(h_p, h_j)); the target itself is always kept
+            # every target: the exact pair test d^2 < y (y = y_p or max(y_p, y_j), support_sq),
+            # i.e. d^2 - y < 0, i.e. sqrt(d^2) < h_p or max(h_p, h_j); the target itself is kept
             for t in range(ta, tb):
                 p = tgt[t]
                 x0 = pos[p, 0]
                 x1 = pos[p, 1]
                 x2 = pos[p, 2]
-                hp = h_tree[p]
+                hp2 = h2_tree[p]
                 op = order[p]
                 if symmetric:
                     for j in range(mg):
                         e0 = _mi_abs(gx[j] - x0, L0)
                         e1 = _mi_abs(gy[j] - x1, L1)
                         e2 = _mi_abs(gz[j] - x2, L2)
-                        hj = gh[j]
-                        r = hj if hj > hp else hp
-                        tmp[j] = (e0 * e0 + e1 * e1 + e2 * e2) - r * r
+                        h2j = gh[j]
+                        r2 = h2j if h2j > hp2 else hp2
+                        tmp[j] = (e0 * e0 + e1 * e1 + e2 * e2) - r2
                 else:
-                    hp2 = hp * hp
                     for j in range(mg):
                         e0 = _mi_abs(gx[j] - x0, L0)
                         e1 = _mi_abs(gy[j] - x1, L1)
@@ -1413,28 +1444,28 @@ def _nw_chunk(
 
 @njit(cache=True, parallel=True)
 def nw_chunks_parallel(
-    chunks, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+    chunks, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
     first_child, nxt, start, count, order, Lw, abs2, buf, cbase, ccap, tbeg, tcnt, cneed,
 ):
     """Run :func:`_nw_chunk` for the chunks ``chunks`` in parallel; ``cneed[ch]`` = entries needed."""
     for q in prange(chunks.shape[0]):
         ch = chunks[q]
         cneed[ch] = _nw_chunk(
-            ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+            ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
             first_child, nxt, start, count, order, Lw, abs2, buf, cbase[ch], ccap[ch], tbeg, tcnt,
         )
 
 
 @njit(cache=True)
 def nw_chunks_serial(
-    chunks, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+    chunks, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
     first_child, nxt, start, count, order, Lw, abs2, buf, cbase, ccap, tbeg, tcnt, cneed,
 ):
     """Serial twin of :func:`nw_chunks_parallel` (no thread start-up cost for small calls)."""
     for q in range(chunks.shape[0]):
         ch = chunks[q]
         cneed[ch] = _nw_chunk(
-            ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h_tree, hmax, pos, bc, be,
+            ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
             first_child, nxt, start, count, order, Lw, abs2, buf, cbase[ch], ccap[ch], tbeg, tcnt,
         )
 
