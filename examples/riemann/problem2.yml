@@ -19,6 +19,9 @@ Hydro:
 TimeIntegration:
   time_end: 0.15
   courant: 0.15
+  # individual block steps with the Saitoh & Makino limiter: the colliding streams at x = 0 set a small
+  # global step for the whole box; same accuracy in the window (L1(rho) 0.011 either way at 1/4 resolution)
+  individual_steps: true
 Output:
   directory: output/riemann_problem2
   times: [0.05, 0.15]

@@ -35,13 +35,12 @@ def test_max_step_and_too_small():
 
 
 def test_time_from_ticks_never_drifts():
+    """Times are recomputed from integer ticks, so the end time is hit exactly after any number of steps."""
     tl = Timeline(0.1, 0.35, max_level=30)
-    ti = np.int64(0)
-    acc = tl.t_begin
-    step = np.int64(1) << 7
-    while ti < tl.ti_end:
-        ti += step
-        acc += tl.step_length(7)
-    # the accumulated float drifts, the tick-derived time does not
+    step = np.int64(1) << 13
+    ticks = np.arange(1, (tl.ti_end // step) + 1, dtype=np.int64) * step
+    exact = 0.1 + 0.25 * (ticks.astype(np.float64) / float(tl.ti_end))
+    derived = np.array([tl.time(t) for t in ticks[:: max(1, ticks.size // 1000)]])
+    np.testing.assert_allclose(derived, exact[:: max(1, ticks.size // 1000)], rtol=0, atol=1e-16)
     assert tl.time(tl.ti_end) == pytest.approx(0.35, rel=0, abs=1e-15)
-    assert tl.time(ti) == tl.time(tl.ti_end)
+    assert int(ticks[-1]) == int(tl.ti_end)

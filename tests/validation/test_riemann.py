@@ -21,7 +21,7 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "riemann"
 #: (problem, particles_left, comparison time, max L1 of (rho, v, P)); measured values in comments
 CASES = [
     ("problem1", 600, 0.2, (0.0125, 0.020, 0.0175)),  # measured 0.0099, 0.0157, 0.0138
-    ("problem2", 320, 0.15, (0.014, 0.006, 0.0175)),  # measured 0.0111, 0.0047, 0.0139
+    ("problem2", 320, 0.15, (0.014, 0.006, 0.0175)),  # measured 0.0109, 0.0046, 0.0137 (block steps)
     ("problem3", 320, 0.012, (0.034, 0.013, 0.028)),  # measured 0.0264, 0.0101, 0.0224 (block steps)
 ]
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..ics.problems.nbody import gravitational_constant
+from ..parallel import threads_for
 from . import accelerations, accelerations_and_potential, external_accelerations, external_potential
 
 __all__ = ["GravitySolver"]
@@ -54,11 +55,13 @@ class GravitySolver:
         if self.enabled:
             kw = dict(box_size=self.box_size, theta=self.theta, pm_grid=self.pm_grid, G=self.G, active=targets,
                       criterion=self.criterion)
-            if want_potential:
-                a, phi = accelerations_and_potential(pos, mass, self.softening, **kw)
-                epot += 0.5 * float(np.sum(mass[targets] * phi))
-            else:
-                a = accelerations(pos, mass, self.softening, **kw)
+            # the walk costs ~ n_targets log N, the tree build ~ N: small steps run on one thread
+            with threads_for(max(targets.size * 50, pos.shape[0] if targets.size > 100 else 0)):
+                if want_potential:
+                    a, phi = accelerations_and_potential(pos, mass, self.softening, **kw)
+                    epot += 0.5 * float(np.sum(mass[targets] * phi))
+                else:
+                    a = accelerations(pos, mass, self.softening, **kw)
             acc += a
         if self.external:
             acc += external_accelerations(pos[targets], self.external, self.G)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config.schema import HydroSection
+from ..parallel import threads_for
 from ..tree import build_tree, knn, neighbours_within
 from .entropy_sph import balsara_switch, sph_density, sph_forces
 
@@ -47,8 +48,9 @@ class HydroSolver:
     # -- neighbour search -------------------------------------------------------------------------------
     def build(self, pos: np.ndarray) -> None:
         """Build the tree over the (drifted) gas positions."""
-        self._tree = build_tree(pos, ndim=self.ndim, box=self.box, periodic=self.periodic,
-                                leaf_size=self.leaf_size)
+        with threads_for(len(pos)):
+            self._tree = build_tree(pos, ndim=self.ndim, box=self.box, periodic=self.periodic,
+                                    leaf_size=self.leaf_size)
 
     def density(self, pos, vel, mass, targets, out: dict[str, np.ndarray]) -> None:
         """Smoothing lengths, densities, grad-h factors and velocity derivatives of ``targets``.
@@ -59,12 +61,13 @@ class HydroSolver:
         k = self.params.n_ngb
         if k > len(mass):
             raise ValueError(f"Hydro.n_ngb = {k} exceeds the number of gas particles ({len(mass)})")
-        dist, idx = knn(self._tree, k, targets)
-        h_t = dist[:, k - 1].copy()
-        h = out["h"]
-        h[targets] = h_t
-        res = sph_density(pos, vel, mass, h, targets, idx, ndim=self.ndim, box=self.box,
-                          periodic=self.periodic)
+        with threads_for(len(targets) * k):
+            dist, idx = knn(self._tree, k, targets)
+            h_t = dist[:, k - 1].copy()
+            h = out["h"]
+            h[targets] = h_t
+            res = sph_density(pos, vel, mass, h, targets, idx, ndim=self.ndim, box=self.box,
+                              periodic=self.periodic)
         rho = res["rho"]
         if self.params.min_density > 0:
             rho = np.maximum(rho, self.params.min_density)
@@ -88,12 +91,13 @@ class HydroSolver:
         else:
             balsara = np.ones_like(rho)
         state["balsara"][:] = balsara
-        offsets, nb = neighbours_within(self._tree, h, targets, symmetric=True)
-        #: the force neighbour lists of the last call (the time-step limiter uses them)
-        self.last_neighbours = (np.asarray(targets, dtype=np.int64), offsets, nb)
-        return sph_forces(pos, vel, mass, h, rho, entropy, state["f_gradh"], balsara, targets, offsets, nb,
-                          ndim=self.ndim, box=self.box, periodic=self.periodic, gamma=gamma,
-                          alpha=self.params.alpha_viscosity)
+        with threads_for(len(targets) * self.params.n_ngb):
+            offsets, nb = neighbours_within(self._tree, h, targets, symmetric=True)
+            #: the force neighbour lists of the last call (the time-step limiter uses them)
+            self.last_neighbours = (np.asarray(targets, dtype=np.int64), offsets, nb)
+            return sph_forces(pos, vel, mass, h, rho, entropy, state["f_gradh"], balsara, targets, offsets,
+                              nb, ndim=self.ndim, box=self.box, periodic=self.periodic, gamma=gamma,
+                              alpha=self.params.alpha_viscosity)
 
     def courant_steps(self, h: np.ndarray, vsig: np.ndarray, courant: float) -> np.ndarray:
         """Paper eq. 27: dt_i = C h_i / v_sig,i (h = support radius, v_sig from eq. 28)."""
