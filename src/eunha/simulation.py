@@ -110,8 +110,8 @@ class Simulation:
             self.gravity = GravitySolver(params, self.box if self.periodic else None)
             if params.Gravity.enabled and params.Gravity.softening == 0 and params.Gravity.eta_velocity > 0:
                 raise RunError("Gravity.eta_velocity needs Gravity.softening > 0 (dt = eta eps / |v|)")
-        if self.gas is None and not params.Gravity.enabled:
-            raise RunError("nothing to compute: no gas particles and Gravity.enabled is false")
+        if self.gas is None and self.gravity is None:
+            raise RunError("nothing to compute: no gas particles, Gravity.enabled is false and no external potential")
         self.step_count = 0
         self.snapshot_count = 0
         self.snapshots: list[Path] = []
@@ -242,7 +242,7 @@ class Simulation:
             dt = np.minimum(dt, self.hydro.courant_steps(ps.h[idx], ps.vsig[idx],
                                                          self.params.TimeIntegration.courant))
         g = self.params.Gravity
-        if g.enabled and g.softening > 0:
+        if (g.enabled or g.external) and g.softening > 0:
             amag = np.sqrt(np.sum(ps.acc[idx] ** 2, axis=1))
             with np.errstate(divide="ignore"):
                 dt = np.minimum(dt, np.where(amag > 0, g.eta_acceleration * np.sqrt(g.softening / amag), np.inf))

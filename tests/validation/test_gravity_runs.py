@@ -48,3 +48,47 @@ def test_plummer_equilibrium(tmp_path):
         assert dev.max() < PLUMMER_RADIUS_TOL, (t, r, r0)
     assert summary.energy_relative_error < PLUMMER_ENERGY_TOL, summary.energy_relative_error
     assert rows[0][0] == pytest.approx(0.0)
+
+
+#: a test-particle ring on circular orbits in an external Hernquist potential keeps its radius to this
+#: relative accuracy over one orbit (KDK with >= 2000 steps per orbit: measured 1.8e-6)
+RING_RADIUS_TOL = 1e-5
+
+
+def test_external_hernquist_circular_orbits(tmp_path):
+    """Gravity.external alone (no self-gravity): circular orbits v_c^2 = G M r / (r + a)^2 stay circular."""
+    import h5py
+    import yaml
+
+    G, M, a, r = 1.0, 1.0, 1.0, 2.0
+    vc = np.sqrt(G * M * r) / (r + a)
+    period = 2 * np.pi * r / vc
+    phi = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    pos = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros(8)], axis=1)
+    vel = np.stack([-vc * np.sin(phi), vc * np.cos(phi), np.zeros(8)], axis=1)
+    ic = tmp_path / "ring.hdf5"
+    with h5py.File(ic, "w") as f:
+        g = f.create_group("PartType1")
+        g["Coordinates"] = pos
+        g["Velocities"] = vel
+        g["Masses"] = np.full(8, 1e-10)
+        g["ParticleIDs"] = np.arange(1, 9)
+    params = {
+        "Run": {"dimension": 3, "periodic": False},
+        "InitialConditions": {"type": "file", "path": str(ic)},
+        "Hydro": {"enabled": False},
+        "Gravity": {"enabled": False, "G": G,
+                    "external": [{"type": "hernquist", "mass": M, "scale_length": a}]},
+        "TimeIntegration": {"time_end": float(period), "max_step": float(period) / 2000},
+    }
+    path = tmp_path / "ring.yml"
+    path.write_text(yaml.safe_dump(params))
+    summary = Simulation(load_parameters(path), tmp_path / "out").run()
+    from eunha.io.snapshot import read_snapshot
+
+    x = read_snapshot(summary.snapshots[-1])["PartType1"]["Coordinates"]
+    radius = np.sqrt(np.sum(x**2, axis=1))
+    print("ring radius deviation", np.max(np.abs(radius / r - 1)))
+    assert np.max(np.abs(radius / r - 1)) < RING_RADIUS_TOL, radius
+    # and after one period they are back where they started
+    np.testing.assert_allclose(x, pos[np.argsort(np.arange(8))], atol=1e-3 * r)
