@@ -1,7 +1,7 @@
-"""Benchmark: exact kNN on the oct-sibling tree against scipy's cKDTree, in the same run.
+"""Benchmark: exact kNN and range searches on the oct-sibling tree (kNN against scipy's cKDTree).
 
-Prints kNN queries per second per core (all particles as targets, the particle itself counted as the
-first neighbour, periodic unit-density box) for
+Part 1 prints kNN queries per second per core (all particles as targets, the particle itself counted
+as the first neighbour, periodic unit-density box) for
 
 * 32^3 and 64^3 particles in 3D,
 * a regular lattice, a glass-like set (lattice with uniform random displacements of up to
@@ -13,6 +13,13 @@ with JIT compilation excluded (a warm-up call first), best of ``--repeat`` timin
 untimed call on the same data (both codes), and the ratio
 eunha / cKDTree.  Tree build times are printed separately (not included in the query rate).  Each
 row also checks that the k-th distances agree with cKDTree.
+
+Part 2 prints ``neighbours_within`` targets per second per core on the glass-like sets with h from
+the kNN (symmetric r < max(h_i, h_j) and gather r < h_i lists, all particles; symmetric lists for
+10% of the particles chosen at random and for the 10% inside a sphere).
+
+Part 3 times what the 1D Riemann examples do every step (build_tree + knn + neighbours_within,
+N = 3000, 8 neighbours, a line with a density jump of 8), in microseconds per call.
 
 Usage::
 
@@ -28,7 +35,7 @@ import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
-from eunha.tree import build_tree, knn
+from eunha.tree import build_tree, knn, neighbours_within
 
 
 def particle_set(kind: str, side: int, rng: np.random.Generator) -> np.ndarray:
@@ -124,8 +131,92 @@ def main() -> None:
                             f"{kind:>10} {n:>7} {k:>3} {nthr:>3} {re_:>15.4g} {rc:>17.4g} "
                             f"{re_ / rc:>6.2f} {err:>10.1e}"
                         )
+        range_search_table(args, rng)
+        line_table(args)
     finally:
         numba.set_num_threads(old_threads)
+
+
+def range_search_table(args, rng: np.random.Generator) -> None:
+    """neighbours_within rates (targets/s/core) on the glass-like sets, h from the kNN."""
+    print(
+        f"\nneighbours_within, glass-like sets, h = k-th neighbour distance; targets/s/core, best of "
+        f"{args.repeat}"
+    )
+    hdr = (
+        f"{'N':>7} {'k':>3} {'thr':>3} {'pairs/i':>7} {'symmetric':>10} {'gather':>10} "
+        f"{'10% random':>10} {'10% sphere':>10}"
+    )
+    print(hdr)
+    print("-" * len(hdr))
+    for side in args.sizes:
+        n = side**3
+        pos = particle_set("glass-like", side, rng)
+        box = float(side)
+        tree = build_tree(pos, box=box, periodic=True)
+        rand = np.sort(rng.permutation(n)[: n // 10])
+        r = np.linalg.norm(pos - 0.5 * box, axis=1)
+        ball = np.flatnonzero(r < np.quantile(r, 0.1))
+        for k in args.k:
+            h = knn(tree, k)[0][:, -1].copy()
+            for nthr in args.threads:
+                if nthr > numba.config.NUMBA_NUM_THREADS:
+                    continue
+                numba.set_num_threads(nthr)
+                res = {}
+                rates = []
+                for sym, tg in ((True, None), (False, None), (True, rand), (True, ball)):
+                    t = best_time(
+                        lambda s=sym, q=tg, r=res, tr=tree, hh=h: r.__setitem__(
+                            "o", neighbours_within(tr, hh, targets=q, symmetric=s)
+                        ),
+                        args.repeat,
+                    )
+                    rates.append((n if tg is None else len(tg)) / t / nthr)
+                    if sym and tg is None:
+                        pairs = (res["o"][0][-1] - n) / n
+                print(
+                    f"{n:>7} {k:>3} {nthr:>3} {pairs:>7.1f} "
+                    + " ".join(f"{x:>10.3g}" for x in rates)
+                )
+
+
+def line_table(args) -> None:
+    """build_tree + knn + neighbours_within on a 1D line of N = 3000 (the Riemann examples)."""
+    n, k = 3000, 8
+    # Sod-like line: 8x denser on the left, particles stored in x order like the example ICs
+    nl = n * 8 // 9
+    x = np.concatenate(
+        [np.linspace(0.0, 0.5, nl, endpoint=False), np.linspace(0.5, 1.0, n - nl, endpoint=False)]
+    )
+    pos = np.zeros((n, 3))
+    pos[:, 0] = x
+    print(f"\n1D line, N = {n}, k = {k}: microseconds per call (best of {max(args.repeat, 20)})")
+    hdr = f"{'periodic':>8} {'thr':>3} {'build':>7} {'knn':>7} {'nbrs':>7} {'step':>7}"
+    print(hdr)
+    print("-" * len(hdr))
+    for periodic in (False, True):
+        for nthr in args.threads:
+            if nthr > numba.config.NUMBA_NUM_THREADS:
+                continue
+            numba.set_num_threads(nthr)
+            st: dict = {}
+
+            def build(p=periodic, st=st):
+                st["t"] = build_tree(pos, ndim=1, box=1.0, periodic=p)
+
+            def kn(st=st):
+                st["h"] = knn(st["t"], k)[0][:, -1].copy()
+
+            def nb(st=st):
+                neighbours_within(st["t"], st["h"])
+
+            reps = max(args.repeat, 20)
+            tb, tk, tn = (best_time(f, reps) for f in (build, kn, nb))
+            print(
+                f"{periodic!s:>8} {nthr:>3} {1e6 * tb:>7.0f} {1e6 * tk:>7.0f} {1e6 * tn:>7.0f} "
+                f"{1e6 * (tb + tk + tn):>7.0f}"
+            )
 
 
 if __name__ == "__main__":

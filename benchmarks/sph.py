@@ -103,22 +103,41 @@ def run_case(pos, vel, mass, entropy, k: int, nthreads: int, reps: int) -> dict:
         st["off"], st["nb"] = neighbours_within(st["tree"], st["h"], symmetric=True)
 
     def do_dens():
-        st["dens"] = sph_density(pos, vel, mass, st["h"], targets, st["idx"], ndim=3, box=box,
-                                 periodic=True)
+        st["dens"] = sph_density(
+            pos, vel, mass, st["h"], targets, st["idx"], ndim=3, box=box, periodic=True
+        )
 
     def do_force():
         d = st["dens"]
-        sph_forces(pos, vel, mass, st["h"], d["rho"], entropy, d["f_gradh"], np.ones(n), targets,
-                   st["off"], st["nb"], ndim=3, box=box, periodic=True, gamma=GAMMA)
+        sph_forces(
+            pos,
+            vel,
+            mass,
+            st["h"],
+            d["rho"],
+            entropy,
+            d["f_gradh"],
+            np.ones(n),
+            targets,
+            st["off"],
+            st["nb"],
+            ndim=3,
+            box=box,
+            periodic=True,
+            gamma=GAMMA,
+        )
 
-    t = {name: best_time(fn, reps) for name, fn in zip(
-        PHASES, (do_build, do_knn, do_nbrs, do_dens, do_force))}
+    t = {
+        name: best_time(fn, reps)
+        for name, fn in zip(PHASES, (do_build, do_knn, do_nbrs, do_dens, do_force))
+    }
     t0 = time.perf_counter()
     h_c, _, off_c, _ = ckdtree_lists(pos, k, workers=nthreads)
     t["ckd"] = time.perf_counter() - t0
     t["dh"] = float(np.max(np.abs(st["h"] - h_c) / h_c))
-    t["same_pairs"] = bool(off_c[-1] == st["off"][-1]
-                           and np.array_equal(np.diff(off_c), np.diff(st["off"])))
+    t["same_pairs"] = bool(
+        off_c[-1] == st["off"][-1] and np.array_equal(np.diff(off_c), np.diff(st["off"]))
+    )
     t["pairs"] = (st["off"][-1] - n) / n
     return t
 
@@ -150,35 +169,48 @@ def main(argv=None) -> None:
         numba.set_num_threads(old_threads)
     load1 = os.getloadavg()
 
-    print(f"SPH hydro step (all particles active), 3D periodic jittered lattice, cubic spline; "
-          f"best of {args.reps} after a JIT call; numba {numba.__version__}, "
-          f"threading layer {numba.threading_layer()}")
-    print(f"load average (1, 5, 15 min) at start {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
-          f"at end {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f} on "
-          f"{os.cpu_count()} cores; total {time.perf_counter() - t_start:.0f} s")
+    print(
+        f"SPH hydro step (all particles active), 3D periodic jittered lattice, cubic spline; "
+        f"best of {args.reps} after a JIT call; numba {numba.__version__}, "
+        f"threading layer {numba.threading_layer()}"
+    )
+    print(
+        f"load average (1, 5, 15 min) at start {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
+        f"at end {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f} on "
+        f"{os.cpu_count()} cores; total {time.perf_counter() - t_start:.0f} s"
+    )
     print("\ntimes [ms]; lists = build + knn + nbrs; ratio = cKDTree lists / eunha lists")
-    hdr = (f"{'N':>7} {'N_ngb':>5} {'thr':>3} {'pairs/i':>7} "
-           + " ".join(f"{p:>7}" for p in PHASES)
-           + f" {'step':>8} {'cKDTree':>8} {'ratio':>6} {'max|dh|/h':>9} {'pairs=':>6}")
+    hdr = (
+        f"{'N':>7} {'N_ngb':>5} {'thr':>3} {'pairs/i':>7} "
+        + " ".join(f"{p:>7}" for p in PHASES)
+        + f" {'step':>8} {'cKDTree':>8} {'ratio':>6} {'max|dh|/h':>9} {'pairs=':>6}"
+    )
     print(hdr)
     print("-" * len(hdr))
     for n, k, nt, t in rows:
         step = sum(t[p] for p in PHASES)
         lists = t["build"] + t["knn"] + t["nbrs"]
-        print(f"{n:>7d} {k:>5d} {nt:>3d} {t['pairs']:>7.1f} "
-              + " ".join(f"{1e3 * t[p]:>7.1f}" for p in PHASES)
-              + f" {1e3 * step:>8.1f} {1e3 * t['ckd']:>8.1f} {t['ckd'] / lists:>6.1f}"
-              f" {t['dh']:>9.1e} {'yes' if t['same_pairs'] else 'NO':>6}")
+        print(
+            f"{n:>7d} {k:>5d} {nt:>3d} {t['pairs']:>7.1f} "
+            + " ".join(f"{1e3 * t[p]:>7.1f}" for p in PHASES)
+            + f" {1e3 * step:>8.1f} {1e3 * t['ckd']:>8.1f} {t['ckd'] / lists:>6.1f}"
+            f" {t['dh']:>9.1e} {'yes' if t['same_pairs'] else 'NO':>6}"
+        )
     print("\nparticle updates per second per core, N / (t * threads)")
-    hdr2 = f"{'N':>7} {'N_ngb':>5} {'thr':>3} " + " ".join(f"{p:>9}" for p in PHASES) + \
-        f" {'step':>9} {'cKD lists':>9}"
+    hdr2 = (
+        f"{'N':>7} {'N_ngb':>5} {'thr':>3} "
+        + " ".join(f"{p:>9}" for p in PHASES)
+        + f" {'step':>9} {'cKD lists':>9}"
+    )
     print(hdr2)
     print("-" * len(hdr2))
     for n, k, nt, t in rows:
         step = sum(t[p] for p in PHASES)
-        print(f"{n:>7d} {k:>5d} {nt:>3d} "
-              + " ".join(f"{n / t[p] / nt:>9.3g}" for p in PHASES)
-              + f" {n / step / nt:>9.3g} {n / t['ckd'] / nt:>9.3g}")
+        print(
+            f"{n:>7d} {k:>5d} {nt:>3d} "
+            + " ".join(f"{n / t[p] / nt:>9.3g}" for p in PHASES)
+            + f" {n / step / nt:>9.3g} {n / t['ckd'] / nt:>9.3g}"
+        )
 
 
 if __name__ == "__main__":

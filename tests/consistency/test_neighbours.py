@@ -291,8 +291,9 @@ def test_neighbours_within_knn_radius(ndim):
         np.testing.assert_array_equal(indg[offg[t] : offg[t + 1]], np.sort(idx[t, : k - 1]))
     pw = np.empty_like(tree.pos)
     pw[tree.order] = tree.pos
-    _check_lists(*neighbours_within(tree, h), _brute_within(pw, ndim, box, True, h, True),
-                 np.arange(n))
+    _check_lists(
+        *neighbours_within(tree, h), _brute_within(pw, ndim, box, True, h, True), np.arange(n)
+    )
 
 
 def test_neighbours_within_targets_and_repeats(monkeypatch):

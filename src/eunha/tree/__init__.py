@@ -78,6 +78,9 @@ class Tree(NamedTuple):
             else:
                 node = node_next[node]
 
+    In 1D the particles are sorted by x itself (a valid Morton order, since the key is monotone in x),
+    so ``pos[:, 0]`` is non-decreasing.
+
     Daughters of a node are the non-empty ``2**ndim`` sub-cells of its cubic cell, each *compressed* to
     the smallest Morton cell still holding all of its particles (chains of single daughters are
     collapsed), so a daughter's ``node_half`` may be less than half its parent's.  Only the root may have
@@ -322,6 +325,12 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
     O(N log N); 4-6x the speed of ``scipy.spatial.cKDTree.query`` at k = 32 and 64 on
     32^3 and 64^3 periodic sets (benchmarks/neighbours.py).
 
+    In 1D (tree positions sorted by x, unused components zero) the search is instead an exact merge
+    of the four runs along the line in which the minimum-image distance grows (right / left, direct /
+    across the periodic boundary): O(k) per target, with the same distances as the walk.  Calls with
+    fewer than ``_KNN_PARALLEL_MIN`` (targets x k) run on one thread; results never depend on the
+    number of threads.
+
     Parameters
     ----------
     tree : Tree
@@ -360,8 +369,16 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
         idx[rows, 0] = tree.order[tgt]
         return dist, idx
     if tree.ndim == 1 and line_is_sorted(tree.pos):
-        knn_line_kernel(tgt, rows, k, np.ascontiguousarray(tree.pos[:, 0]),
-                        float(_axis_periods(tree)[0]), tree.order, dist, idx)
+        knn_line_kernel(
+            tgt,
+            rows,
+            k,
+            np.ascontiguousarray(tree.pos[:, 0]),
+            float(_axis_periods(tree)[0]),
+            tree.order,
+            dist,
+            idx,
+        )
         return dist, idx
     # groups (targets sharing a filtered candidate list) nested in super-groups (one walk each)
     gstart, sstart, gnode = group_bounds(
@@ -382,14 +399,27 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
         _abs_slack(tree),
     )
     if nt * k < _KNN_PARALLEL_MIN or numba.get_num_threads() == 1:
-        knn_groups_serial(sstart, gstart, gnode, tgt, k, *geo, dist, idx, rows, max_groups,
-                          max_gsize, tree.ndim)
+        knn_groups_serial(
+            sstart, gstart, gnode, tgt, k, *geo, dist, idx, rows, max_groups, max_gsize, tree.ndim
+        )
         return dist, idx
     # results are written in tree order (sequential, cache friendly) and then scattered to rows
     buf_d = np.empty((nt, k))
     buf_i = np.empty((nt, k), dtype=np.int64)
-    knn_groups_kernel(sstart, gstart, gnode, tgt, k, *geo, buf_d, buf_i,
-                      np.arange(nt, dtype=np.int64), max_groups, max_gsize, tree.ndim)
+    knn_groups_kernel(
+        sstart,
+        gstart,
+        gnode,
+        tgt,
+        k,
+        *geo,
+        buf_d,
+        buf_i,
+        np.arange(nt, dtype=np.int64),
+        max_groups,
+        max_gsize,
+        tree.ndim,
+    )
     scatter_rows(buf_d, buf_i, rows, dist, idx)
     return dist, idx
 
@@ -576,8 +606,22 @@ def neighbours_within(
         _abs_slack(tree),
     )
     chunks = np.arange(nch, dtype=np.int64)
-    run(chunks, cstart, sstart, gstart, tgt, symmetric, True, *geo, buf, cbase, ccap, tbeg, tcnt,
-        cneed)
+    run(
+        chunks,
+        cstart,
+        sstart,
+        gstart,
+        tgt,
+        symmetric,
+        True,
+        *geo,
+        buf,
+        cbase,
+        ccap,
+        tbeg,
+        tcnt,
+        cneed,
+    )
     over = np.flatnonzero(cneed > ccap)
     if over.size:
         # repeat the chunks that did not fit into a second buffer of exactly the needed size
@@ -586,11 +630,27 @@ def neighbours_within(
         cap2 = np.zeros(nch, dtype=np.int64)
         cap2[over] = cneed[over]
         buf2 = np.empty(int(cneed[over].sum()), dtype=stage)
-        run(over.astype(np.int64), cstart, sstart, gstart, tgt, symmetric, True, *geo, buf2,
-            base2, cap2, tbeg, tcnt, cneed)
+        run(
+            over.astype(np.int64),
+            cstart,
+            sstart,
+            gstart,
+            tgt,
+            symmetric,
+            True,
+            *geo,
+            buf2,
+            base2,
+            cap2,
+            tbeg,
+            tcnt,
+            cneed,
+        )
         for ch in over:
             tbeg[ct[ch] : ct[ch + 1]] += buf.shape[0]
-        logger.debug("neighbours_within: %d of %d chunks repeated (estimate %d)", over.size, nch, est)
+        logger.debug(
+            "neighbours_within: %d of %d chunks repeated (estimate %d)", over.size, nch, est
+        )
     else:
         buf2 = buf[:0]
     _nw_est[key] = int(1.25 * float(cneed.sum()) / nt) + 8

@@ -18,6 +18,23 @@ or unused axis).  Pruning is made conservative by a tiny slack
 holds a particle whose *computed* distance passes the test: the searches are exact with respect to the
 pair distances they report.
 
+Searches
+--------
+* kNN (:func:`knn_groups_kernel`): targets in groups / super-groups, seed bound, one walk per
+  super-group, exact selection per target; :func:`knn_line_kernel` for sorted 1D lines.
+* Range search (:func:`nw_chunks_parallel`): one walk per super-group collects every particle that
+  can be a neighbour of one of its targets, sorted once by original index (:func:`_sort_by_id`),
+  filtered per group and per target by order-preserving compactions, written in one pass to
+  per-chunk buffers (:func:`_nw_chunk`) and copied to CSR (:func:`csr_assemble_parallel`).  The pair
+  test compares squared distances with the thresholds of :func:`support_sq`, which is exactly
+  ``sqrt(d2) < h``.
+* Work is cut into chunks that do not depend on the thread count, and every ``parallel`` driver
+  has a serial twin used for small calls, so results are bitwise the same for any thread count.
+
+Performance notes: helpers taking arrays are kept out of per-target loops (each such call costs
+atomic reference-count updates), and loop-invariant array entries such as ``Lw[a]`` are hoisted
+into scalars (numba cannot tell LLVM that they do not alias the scratch arrays being written).
+
 Public helper
 -------------
 :func:`min_image` (scalar, jitted) may be imported by other kernels.
@@ -1059,8 +1076,31 @@ def _targets_box_h(tgt, t0, t1, pos, h_tree):
 
 @njit(cache=True)
 def _nw_gather(
-    c0, c1, c2, e0, e1, e2, hs2, symmetric, h2_tree, hmax, pos, bc, be, first_child, nxt, start,
-    count, order, Lw, abs2, sx, sy, sz, sh, sid,
+    c0,
+    c1,
+    c2,
+    e0,
+    e1,
+    e2,
+    hs2,
+    symmetric,
+    h2_tree,
+    hmax,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    order,
+    Lw,
+    abs2,
+    sx,
+    sy,
+    sz,
+    sh,
+    sid,
 ):
     """Candidates of a super-group of box (c, e) whose targets have squared radii <= hs2.
 
@@ -1254,8 +1294,30 @@ def _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt):
 
 @njit(cache=True)
 def _nw_chunk(
-    ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
-    first_child, nxt, start, count, order, Lw, abs2, buf, base, cap, tbeg, tcnt,
+    ch,
+    cstart,
+    sstart,
+    gstart,
+    tgt,
+    symmetric,
+    want_sorted,
+    h2_tree,
+    hmax,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    order,
+    Lw,
+    abs2,
+    buf,
+    base,
+    cap,
+    tbeg,
+    tcnt,
 ):
     """Neighbour lists of the targets of chunk ``ch``, written consecutively to ``buf[base:]``.
 
@@ -1288,7 +1350,6 @@ def _nw_chunk(
     tmp = np.empty(mcap)
     ka = np.empty(mcap, dtype=np.int64)
     kb = np.empty(mcap, dtype=np.int64)
-    ob = np.empty(mcap, dtype=np.int64)
     cnt = np.empty(257, dtype=np.int64)
     rel = 1.0 + PRUNE_REL
     # scalars hoisted out of the loops: numba cannot tell LLVM that Lw does not alias the scratch
@@ -1306,8 +1367,31 @@ def _nw_chunk(
         c0, c1, c2, e0, e1, e2, hs2 = _targets_box_h(tgt, gstart[ga], gstart[gb], pos, h2_tree)
         while True:
             m = _nw_gather(
-                c0, c1, c2, e0, e1, e2, hs2, symmetric, h2_tree, hmax, pos, bc, be, first_child,
-                nxt, start, count, order, Lw, abs2, sx, sy, sz, sh, sid,
+                c0,
+                c1,
+                c2,
+                e0,
+                e1,
+                e2,
+                hs2,
+                symmetric,
+                h2_tree,
+                hmax,
+                pos,
+                bc,
+                be,
+                first_child,
+                nxt,
+                start,
+                count,
+                order,
+                Lw,
+                abs2,
+                sx,
+                sy,
+                sz,
+                sh,
+                sid,
             )
             if m <= mcap:
                 break
@@ -1330,7 +1414,6 @@ def _nw_chunk(
             tmp = np.empty(mcap)
             ka = np.empty(mcap, dtype=np.int64)
             kb = np.empty(mcap, dtype=np.int64)
-            ob = np.empty(mcap, dtype=np.int64)
         if want_sorted and _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt):
             sx, tx = tx, sx
             sy, ty = ty, sy
@@ -1444,29 +1527,119 @@ def _nw_chunk(
 
 @njit(cache=True, parallel=True)
 def nw_chunks_parallel(
-    chunks, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
-    first_child, nxt, start, count, order, Lw, abs2, buf, cbase, ccap, tbeg, tcnt, cneed,
+    chunks,
+    cstart,
+    sstart,
+    gstart,
+    tgt,
+    symmetric,
+    want_sorted,
+    h2_tree,
+    hmax,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    order,
+    Lw,
+    abs2,
+    buf,
+    cbase,
+    ccap,
+    tbeg,
+    tcnt,
+    cneed,
 ):
     """Run :func:`_nw_chunk` for the chunks ``chunks`` in parallel; ``cneed[ch]`` = entries needed."""
     for q in prange(chunks.shape[0]):
         ch = chunks[q]
         cneed[ch] = _nw_chunk(
-            ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
-            first_child, nxt, start, count, order, Lw, abs2, buf, cbase[ch], ccap[ch], tbeg, tcnt,
+            ch,
+            cstart,
+            sstart,
+            gstart,
+            tgt,
+            symmetric,
+            want_sorted,
+            h2_tree,
+            hmax,
+            pos,
+            bc,
+            be,
+            first_child,
+            nxt,
+            start,
+            count,
+            order,
+            Lw,
+            abs2,
+            buf,
+            cbase[ch],
+            ccap[ch],
+            tbeg,
+            tcnt,
         )
 
 
 @njit(cache=True)
 def nw_chunks_serial(
-    chunks, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
-    first_child, nxt, start, count, order, Lw, abs2, buf, cbase, ccap, tbeg, tcnt, cneed,
+    chunks,
+    cstart,
+    sstart,
+    gstart,
+    tgt,
+    symmetric,
+    want_sorted,
+    h2_tree,
+    hmax,
+    pos,
+    bc,
+    be,
+    first_child,
+    nxt,
+    start,
+    count,
+    order,
+    Lw,
+    abs2,
+    buf,
+    cbase,
+    ccap,
+    tbeg,
+    tcnt,
+    cneed,
 ):
     """Serial twin of :func:`nw_chunks_parallel` (no thread start-up cost for small calls)."""
     for q in range(chunks.shape[0]):
         ch = chunks[q]
         cneed[ch] = _nw_chunk(
-            ch, cstart, sstart, gstart, tgt, symmetric, want_sorted, h2_tree, hmax, pos, bc, be,
-            first_child, nxt, start, count, order, Lw, abs2, buf, cbase[ch], ccap[ch], tbeg, tcnt,
+            ch,
+            cstart,
+            sstart,
+            gstart,
+            tgt,
+            symmetric,
+            want_sorted,
+            h2_tree,
+            hmax,
+            pos,
+            bc,
+            be,
+            first_child,
+            nxt,
+            start,
+            count,
+            order,
+            Lw,
+            abs2,
+            buf,
+            cbase[ch],
+            ccap[ch],
+            tbeg,
+            tcnt,
         )
 
 
