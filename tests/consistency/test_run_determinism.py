@@ -10,7 +10,10 @@ from eunha.io.snapshot import read_snapshot
 from eunha.simulation import Simulation
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "riemann"
-OVERRIDES = ["InitialConditions:particles_left=300", "TimeIntegration:time_end=0.03", "Output:times=[]"]
+# one global step: with individual steps a pair force reaches the inactive partner only at its own kick, so
+# momentum is conserved only to the time-integration error (5e-6 here), not to round-off
+OVERRIDES = ["InitialConditions:particles_left=300", "TimeIntegration:time_end=0.03", "Output:times=[]",
+             "TimeIntegration:individual_steps=false"]
 
 #: total momentum relative to sum m|v|: the pair forces are antisymmetric, so only round-off remains
 MOMENTUM_TOL = 1e-12
@@ -27,11 +30,15 @@ def _final(tmp_path, threads, problem="problem1"):
     return read_snapshot(summary.snapshots[-1])["PartType0"]
 
 
-def test_one_and_two_threads_bitwise(tmp_path):
+def test_one_and_two_threads_bitwise(tmp_path, monkeypatch):
     if numba.config.NUMBA_NUM_THREADS < 2:
         import pytest
 
         pytest.skip("numba has a single thread on this machine")
+    import eunha.parallel
+
+    # small kernels would otherwise run on one thread anyway (eunha.parallel): force the parallel path
+    monkeypatch.setattr(eunha.parallel, "SERIAL_BELOW", 0)
     a = _final(tmp_path, 1)
     b = _final(tmp_path, 2)
     for key in ("Coordinates", "Velocities", "Density", "Entropy", "SmoothingLength"):
