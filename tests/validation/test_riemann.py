@@ -76,3 +76,13 @@ def test_snapshot_between_sync_points_is_predicted(tmp_path):
     np.testing.assert_allclose(gas["Density"][far], rho_lattice, rtol=1e-9)
     # positions were drifted to the snapshot time: the plateau particles have not moved
     np.testing.assert_allclose(np.diff(np.sort(x[far])), dx, rtol=1e-6)
+
+
+def test_limiter_needed_for_strong_shock(tmp_path):
+    """Saitoh & Makino's point: individual steps without the limiter fail on problem 3 (measured L1(rho) 0.61
+    without, 0.026 with it at this resolution)."""
+    params, summary = _run("problem3", tmp_path, ["InitialConditions:particles_left=320", "Output:times=[0.012]",
+                                                  "TimeIntegration:time_end=0.012", "TimeIntegration:limiter=false"])
+    left, right = _states(params)
+    errs = riemann_errors(summary.snapshots[-1], left, right, params.Hydro.gamma, 2.0)
+    assert errs["L1_rho"] > 0.3, errs
