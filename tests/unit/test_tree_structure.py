@@ -192,7 +192,13 @@ def test_min_image():
 def test_support_sq():
     """d2 < support_sq(h) exactly when sqrt(d2) < h (the range-search pair test)."""
     rng = np.random.default_rng(SEED + 2)
-    h = np.concatenate([rng.uniform(1e-3, 10.0, 2000), [1e-160, 3.0, 0.0, -1.0, np.inf]])
+    h = np.concatenate(
+        [
+            rng.uniform(1e-3, 10.0, 2000),
+            2.0 ** rng.integers(-60, 60, 100),  # powers of two: float spacing halves below them
+            [1e-160, 1e200, 3.0, 0.0, -1.0, np.inf],  # slow path, ordinary, special values
+        ]
+    )
     y = support_sq(h)
     assert y[-3] == 0.0 and y[-2] == 0.0 and y[-1] == np.inf
     assert np.isnan(support_sq(np.array([np.nan]))[0])

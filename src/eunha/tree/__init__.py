@@ -29,7 +29,9 @@ from ._walk import (
     GROUP_MAX,
     NW_CHUNK_TARGETS,
     NW_GROUP_MAX,
+    NW_GROUP_PMAX,
     NW_SUPER_MAX,
+    NW_SUPER_PMAX,
     PRUNE_ABS,
     SUPER_MAX,
     chunk_bounds,
@@ -43,6 +45,7 @@ from ._walk import (
     line_is_sorted,
     min_image,
     node_hmax_kernel,
+    node_target_count,
     nw_chunks_parallel,
     nw_chunks_serial,
     scatter_rows,
@@ -382,7 +385,15 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
         return dist, idx
     # groups (targets sharing a filtered candidate list) nested in super-groups (one walk each)
     gstart, sstart, gnode = group_bounds(
-        tgt, tree.particle_leaf, tree.node_parent, tree.node_count, GROUP_MAX, SUPER_MAX
+        tgt,
+        tree.particle_leaf,
+        tree.node_parent,
+        tree.node_count,
+        tree.node_count,
+        GROUP_MAX,
+        GROUP_MAX,
+        SUPER_MAX,
+        SUPER_MAX,
     )
     max_groups = int(np.max(np.diff(sstart)))
     max_gsize = int(np.max(np.diff(gstart)))
@@ -572,14 +583,29 @@ def neighbours_within(
         )
     else:
         hmax = np.zeros(1)
+    if targets is None:
+        tcount = tree.node_count
+    else:
+        tcount = node_target_count(
+            tgt, tree.particle_leaf, tree.node_parent, tree.node_count.shape[0]
+        )
     gstart, sstart, _ = group_bounds(
-        tgt, tree.particle_leaf, tree.node_parent, tree.node_count, NW_GROUP_MAX, NW_SUPER_MAX
+        tgt,
+        tree.particle_leaf,
+        tree.node_parent,
+        tree.node_count,
+        tcount,
+        NW_GROUP_MAX,
+        NW_GROUP_PMAX,
+        NW_SUPER_MAX,
+        NW_SUPER_PMAX,
     )
     cstart = chunk_bounds(sstart, gstart, NW_CHUNK_TARGETS)
     nch = cstart.shape[0] - 1
     ct = gstart[sstart[cstart]]  # first target of every chunk, and nt
     key = "symmetric" if symmetric else "gather"
     est = _nw_est[key]
+    row_est = max(1, int((est - 8) / 1.25))  # the last call's mean list length
     cbase = ct[:-1] * est
     ccap = np.diff(ct) * est
     # lists are staged as int32 when the indices fit (half the memory traffic)
@@ -614,6 +640,7 @@ def neighbours_within(
         tgt,
         symmetric,
         True,
+        row_est,
         *geo,
         buf,
         cbase,
@@ -638,6 +665,7 @@ def neighbours_within(
             tgt,
             symmetric,
             True,
+            row_est,
             *geo,
             buf2,
             base2,

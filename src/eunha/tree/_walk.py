@@ -970,9 +970,13 @@ def node_hmax_kernel(h_tree, first_child, start, count, parent):
 # Range (ball) search: all j with r_ij < h_i (gather) or r_ij < max(h_i, h_j) (symmetric)
 # ------------------------------------------------------------------------------------------------
 # Largest group (targets sharing one filtered candidate list) and super-group (targets sharing one
-# tree walk and one sort of the candidates by original index), in particles of the group node.
+# tree walk and one sort of the candidates by original index), in targets and in particles of the
+# group node (the particle caps only bind for sparse target subsets: they let a group / super-group
+# collect more targets there without its box, hence its candidate list, growing too much).
 NW_GROUP_MAX = 16
+NW_GROUP_PMAX = 64
 NW_SUPER_MAX = 128
+NW_SUPER_PMAX = 512
 # Targets per work chunk of neighbours_within (fixed, so results never depend on the thread count).
 NW_CHUNK_TARGETS = 1024
 # Initial size of the per-chunk candidate buffers (grown on demand).
@@ -980,13 +984,26 @@ _NW_CAP0 = 1024
 
 
 @njit(cache=True)
-def group_bounds(tgt, particle_leaf, parent, count, gmax, smax):
+def node_target_count(tgt, particle_leaf, parent, m):
+    """Number of targets (tree indices ``tgt``) in each of the ``m`` nodes, bottom-up."""
+    tc = np.zeros(m, dtype=np.int64)
+    for t in range(tgt.shape[0]):
+        tc[particle_leaf[tgt[t]]] += 1
+    for node in range(m - 1, 0, -1):
+        tc[parent[node]] += tc[node]
+    return tc
+
+
+@njit(cache=True)
+def group_bounds(tgt, particle_leaf, parent, count, tcount, gmax, gpmax, smax, spmax):
     """Groups and super-groups of targets (tree indices, sorted ascending).
 
-    The group of a target is the largest ancestor-or-self of its leaf with at most ``gmax``
-    particles, its super-group the largest with at most ``smax >= gmax``.  Returns ``gstart``
-    (groups: targets ``tgt[gstart[g]:gstart[g+1]]``) and ``sstart`` (super-groups: groups
-    ``sstart[s]:sstart[s+1]``) and ``gnode`` (the node of every group).
+    The group of a target is the largest ancestor-or-self of its leaf with at most ``gmax`` targets
+    (``tcount``) and ``gpmax`` particles (``count``), its super-group the largest with at most
+    ``smax >= gmax`` targets and ``spmax >= gpmax`` particles (for all particles as targets
+    ``tcount`` is ``count`` itself).  Returns ``gstart`` (groups: targets
+    ``tgt[gstart[g]:gstart[g+1]]``), ``sstart`` (super-groups: groups ``sstart[s]:sstart[s+1]``)
+    and ``gnode`` (the node of every group).
     """
     nt = tgt.shape[0]
     gstart = np.empty(nt + 1, dtype=np.int64)
@@ -1000,7 +1017,7 @@ def group_bounds(tgt, particle_leaf, parent, count, gmax, smax):
         node = particle_leaf[tgt[t]]
         while True:
             p = parent[node]
-            if p < 0 or count[p] > gmax:
+            if p < 0 or tcount[p] > gmax or count[p] > gpmax:
                 break
             node = p
         g = node
@@ -1008,7 +1025,7 @@ def group_bounds(tgt, particle_leaf, parent, count, gmax, smax):
             continue
         while True:
             p = parent[node]
-            if p < 0 or count[p] > smax:
+            if p < 0 or tcount[p] > smax or count[p] > spmax:
                 break
             node = p
         if node != prev_s:
@@ -1170,6 +1187,24 @@ def _nw_gather(
 
 
 @njit(cache=True)
+def _support_sq_slow(hi):
+    """:func:`support_sq` of one value by stepping with ``nextafter`` (any input)."""
+    if hi <= 0.0:
+        return 0.0
+    if not hi < np.inf:
+        return hi  # inf or NaN
+    y = hi * hi
+    while np.sqrt(y) < hi:
+        y = np.nextafter(y, np.inf)
+    while y > 0.0:
+        yp = np.nextafter(y, -np.inf)
+        if np.sqrt(yp) < hi:
+            break
+        y = yp
+    return y
+
+
+@njit(cache=True)
 def support_sq(h):
     """Squared pair thresholds: ``y_i`` = the smallest float64 with ``sqrt(y_i) >= h_i``.
 
@@ -1177,26 +1212,41 @@ def support_sq(h):
     ``sqrt(d2) < h_i``: comparing squared distances with ``y`` decides ``r_ij < h_i`` for the
     distance ``r_ij = sqrt(sum dx^2)`` as :func:`eunha.tree.knn` reports it (so the k-th nearest
     particle, at ``r = h``, is never inside its own radius), without a square root per pair.
-    ``h <= 0`` gives 0 (only the particle itself), ``h = inf`` gives inf, NaN gives NaN.
+
+    For normal h, ``sqrt(fl(h^2)) == h`` and the floats whose square root rounds to h span less
+    than two float spacings below ``fl(h^2)``, so y is ``fl(h^2)`` or one of the two floats below it
+    (chosen branch-free, previous floats from the bit pattern, which is monotone for positive
+    floats); anything else (tiny / huge / non-positive / non-finite h, or a failed check) goes
+    through :func:`_support_sq_slow`.  ``h <= 0`` gives 0 (only the particle itself), ``h = inf``
+    gives inf, NaN gives NaN.
     """
     n = h.shape[0]
+    y0 = np.empty(n)
+    for i in range(n):
+        y0[i] = h[i] * h[i]
+    y1 = np.empty(n)
+    y2 = np.empty(n)
+    b0 = y0.view(np.int64)
+    b1 = y1.view(np.int64)
+    b2 = y2.view(np.int64)
+    for i in range(n):
+        b1[i] = b0[i] - 1
+        b2[i] = b0[i] - 2
     out = np.empty(n)
+    good = np.empty(n, dtype=np.bool_)
+    nbad = 0
     for i in range(n):
         hi = h[i]
-        if hi > 0.0 and hi < np.inf:
-            y = hi * hi
-            while np.sqrt(y) < hi:
-                y = np.nextafter(y, np.inf)
-            while y > 0.0:
-                yp = np.nextafter(y, -np.inf)
-                if np.sqrt(yp) < hi:
-                    break
-                y = yp
-            out[i] = y
-        elif hi <= 0.0:
-            out[i] = 0.0
-        else:
-            out[i] = hi  # inf or NaN
+        s1 = np.sqrt(y1[i]) < hi
+        s2 = np.sqrt(y2[i]) < hi
+        out[i] = y0[i] if s1 else (y1[i] if s2 else y2[i])
+        ok = (hi > 1e-150) & (hi < 1e150) & (np.sqrt(y0[i]) >= hi) & (s1 | s2)
+        good[i] = ok
+        nbad += not ok
+    if nbad:
+        for i in range(n):
+            if not good[i]:
+                out[i] = _support_sq_slow(h[i])
     return out
 
 
@@ -1301,6 +1351,7 @@ def _nw_chunk(
     tgt,
     symmetric,
     want_sorted,
+    row_est,
     h2_tree,
     hmax,
     pos,
@@ -1414,7 +1465,15 @@ def _nw_chunk(
             tmp = np.empty(mcap)
             ka = np.empty(mcap, dtype=np.int64)
             kb = np.empty(mcap, dtype=np.int64)
-        if want_sorted and _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt):
+        # sort the candidates once (~10 m operations), or, for a few targets with short lists, each
+        # list after the fact (insertion sort, ~r^2/4 each for r entries, r ~ row_est)
+        nts = gstart[gb] - gstart[ga]
+        rowsort = want_sorted and nts * row_est * row_est < 40 * m + 2048
+        if (
+            want_sorted
+            and not rowsort
+            and _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt)
+        ):
             sx, tx = tx, sx
             sy, ty = ty, sy
             sz, tz = tz, sz
@@ -1452,6 +1511,14 @@ def _nw_chunk(
                     overflow = True
                     for j in range(m):
                         nf += (tmp[j] < 0.0) | (sid[j] == op)
+                if rowsort and not overflow:
+                    for a in range(w + 1, w + nf):
+                        v = buf[a]
+                        b = a
+                        while b > w and buf[b - 1] > v:
+                            buf[b] = buf[b - 1]
+                            b -= 1
+                        buf[b] = v
                 tbeg[ta] = w
                 tcnt[ta] = nf
                 w += nf
@@ -1516,6 +1583,14 @@ def _nw_chunk(
                     overflow = True
                     for j in range(mg):
                         nf += (tmp[j] < 0.0) | (gid[j] == op)
+                if rowsort and not overflow:
+                    for a in range(w + 1, w + nf):
+                        v = buf[a]
+                        b = a
+                        while b > w and buf[b - 1] > v:
+                            buf[b] = buf[b - 1]
+                            b -= 1
+                        buf[b] = v
                 tbeg[t] = w
                 tcnt[t] = nf
                 w += nf
@@ -1534,6 +1609,7 @@ def nw_chunks_parallel(
     tgt,
     symmetric,
     want_sorted,
+    row_est,
     h2_tree,
     hmax,
     pos,
@@ -1564,6 +1640,7 @@ def nw_chunks_parallel(
             tgt,
             symmetric,
             want_sorted,
+            row_est,
             h2_tree,
             hmax,
             pos,
@@ -1593,6 +1670,7 @@ def nw_chunks_serial(
     tgt,
     symmetric,
     want_sorted,
+    row_est,
     h2_tree,
     hmax,
     pos,
@@ -1623,6 +1701,7 @@ def nw_chunks_serial(
             tgt,
             symmetric,
             want_sorted,
+            row_est,
             h2_tree,
             hmax,
             pos,
