@@ -390,8 +390,10 @@ class Simulation:
         vel = {k: ps.vel.copy() for k, ps in self.particles.items()}
         entropy = self.gas.entropy.copy() if self.gas is not None else None
         epot = self._forces(tl.t_begin, active, vel, entropy)
-        self.energy_initial = sum(self._energy(epot))
+        energies = self._energy(epot)
+        self.energy_initial = sum(energies)
         self.energy_last = self.energy_initial
+        self._log_step(tl.t_begin, 0.0, sum(a.size for a in active.values()), energies)
         if self.params.Output.initial_snapshot:
             self._write_snapshot(tl.t_begin, self._current_state())
         self._assign_steps(active, tl.ti_current)
