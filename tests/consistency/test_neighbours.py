@@ -318,6 +318,11 @@ def test_neighbours_within_targets_and_repeats(monkeypatch):
     np.testing.assert_array_equal(ind1, ind0)
     with pytest.raises(IndexError):
         neighbours_within(tree, h, targets=[n])
+    # a sparse subset (mostly one target per super-group: rows sorted one by one)
+    sparse = rng.permutation(n)[:40]
+    for symmetric in (True, False):
+        refs = _brute_within(pos, 3, box, False, h, symmetric)
+        _check_lists(*neighbours_within(tree, h, targets=sparse, symmetric=symmetric), refs, sparse)
 
 
 @pytest.mark.parametrize("periodic", [True, False])
