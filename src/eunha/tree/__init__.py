@@ -565,7 +565,13 @@ def neighbours_within(
     applies the exact pair test to its group's list.  All filters preserve order, so the rows come
     out sorted without a per-row sort.  Lists are written in one pass to per-chunk buffers (chunks of
     ``NW_CHUNK_TARGETS`` targets, independent of the thread count, so results are identical for any
-    number of threads) and then copied to CSR order.
+    number of threads) and then copied to CSR order.  Super-groups with only a few targets (sparse
+    target subsets) sort each short list instead of the candidates.
+
+    Speed (benchmarks/neighbours.py, one core, h from the kNN): ~2e6 targets/s at 32 neighbours
+    and ~1.2-1.6e6 at 64 (6-9x the former one-walk-per-target search), ~1e6 for a spatially
+    compact 10% subset, ~5e5 for a random 10% subset (2-2.5x; each sparse target needs its own
+    neighbourhood walked); ~0.3 ms for a 1D line of 3000 particles with 8 neighbours.
     """
     h = np.asarray(h, dtype=np.float64).reshape(-1)
     n = tree.order.shape[0]
