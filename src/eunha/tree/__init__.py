@@ -301,7 +301,7 @@ def _tree_targets(tree: Tree, targets):
 
 # Below this many (targets x k) the kNN runs serially (a parallel launch costs more than it saves on
 # small calls, and stalls on a loaded machine); results do not depend on it.
-_KNN_PARALLEL_MIN = 1 << 18
+_KNN_PARALLEL_MIN = 1 << 16
 
 
 def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
@@ -515,9 +515,10 @@ def tree_node_hmax(tree: Tree, h: np.ndarray) -> np.ndarray:
     )
 
 
-# Below this many targets the range search runs serially: a parallel launch costs more than the
-# work (and stalls for milliseconds on a loaded machine).  Results do not depend on it.
-_NW_PARALLEL_MIN = 8192
+# The range search runs serially below this much estimated work, (targets x expected list length)
+# + 256 per super-group walk: a parallel launch costs more than it saves on small calls (and
+# stalls for milliseconds on a loaded machine).  Results do not depend on it.
+_NW_PARALLEL_MIN = 1 << 16
 # Output slots reserved per target before the first call (then 1.25 x the last mean + 8); a chunk
 # that does not fit is simply repeated into a second buffer, so this only affects speed.
 _NW_EST0 = 96
@@ -620,7 +621,8 @@ def neighbours_within(
     tbeg = np.empty(nt, dtype=np.int64)
     tcnt = np.empty(nt, dtype=np.int64)
     cneed = np.empty(nch, dtype=np.int64)
-    parallel = nt >= _NW_PARALLEL_MIN and nch > 1 and numba.get_num_threads() > 1
+    work = nt * row_est + 256 * (sstart.shape[0] - 1)
+    parallel = work >= _NW_PARALLEL_MIN and nch > 1 and numba.get_num_threads() > 1
     run = nw_chunks_parallel if parallel else nw_chunks_serial
     bc, be = _node_boxes(tree)
     geo = (
