@@ -38,6 +38,9 @@ __all__ = ["SnapshotDataset", "write_snapshot", "read_snapshot", "atomic_h5_writ
 
 log = logging.getLogger(__name__)
 
+#: one gigayear in seconds (Julian years), for the Header's ``Time_GYR``
+_GYR_IN_S = 1e9 * 365.25 * 86400.0
+
 
 class SnapshotError(Exception):
     """A snapshot or IC file cannot be written or read; the message names the file and the problem."""
@@ -123,6 +126,8 @@ def write_snapshot(
         npart[ptype] = len(datasets["ParticleIDs"].data)
     box = np.asarray(box, dtype=np.float64)
 
+    t_unit = unit_system["length_in_cm"] / unit_system["velocity_in_cm_per_s"]
+
     def writer(f: h5py.File) -> None:
         hdr = f.create_group("Header")
         cubic = bool(np.all(box == box[0]))
@@ -143,14 +148,16 @@ def write_snapshot(
         for flag in ("Flag_Sfr", "Flag_Cooling", "Flag_StellarAge", "Flag_Metals", "Flag_Feedback"):
             hdr.attrs[flag] = np.int32(0)
         hdr.attrs["Flag_DoublePrecision"] = np.int32(1)
-        hdr.attrs["RunName"] = run_name
-        hdr.attrs["Code"] = "eunha"
-        hdr.attrs["CodeVersion"] = code_version
+        hdr.attrs["RunName"] = _attr_value(run_name)
+        hdr.attrs["Code"] = _attr_value("eunha")
+        hdr.attrs["CodeVersion"] = _attr_value(code_version)
+        if not cosmo:
+            # pynbody takes the age from Time_GYR (EAGLE's name) when present, else from a cosmology
+            hdr.attrs["Time_GYR"] = float(time) * t_unit / _GYR_IN_S
         for k, v in (extra_header or {}).items():
-            hdr.attrs[k] = v
+            hdr.attrs[k] = _attr_value(v)
 
         units = f.create_group("Units")
-        t_unit = unit_system["length_in_cm"] / unit_system["velocity_in_cm_per_s"]
         units.attrs["Unit length in cgs (U_L)"] = unit_system["length_in_cm"]
         units.attrs["Unit mass in cgs (U_M)"] = unit_system["mass_in_g"]
         units.attrs["Unit time in cgs (U_t)"] = t_unit
@@ -159,6 +166,7 @@ def write_snapshot(
         units.attrs["UnitLength_in_cm"] = unit_system["length_in_cm"]
         units.attrs["UnitMass_in_g"] = unit_system["mass_in_g"]
         units.attrs["UnitVelocity_in_cm_per_s"] = unit_system["velocity_in_cm_per_s"]
+        units.attrs["UnitTime_in_s"] = t_unit
 
         par = f.create_group("Parameters")
         for key, value in parameters.items():
@@ -166,6 +174,11 @@ def write_snapshot(
         par.attrs["UnitLength_in_cm"] = unit_system["length_in_cm"]
         par.attrs["UnitMass_in_g"] = unit_system["mass_in_g"]
         par.attrs["UnitVelocity_in_cm_per_s"] = unit_system["velocity_in_cm_per_s"]
+        # GADGET-4 keeps these in /Parameters, where pynbody looks for them when the group exists
+        # (Time_GYR too: pynbody reads it from there)
+        for key in ("BoxSize", "Omega0", "OmegaLambda", "OmegaBaryon", "HubbleParam", "Time_GYR"):
+            if key in hdr.attrs:
+                par.attrs[key] = hdr.attrs[key]
 
         cos = f.create_group("Cosmology")
         cos.attrs["Cosmological run"] = np.int32(1 if cosmo else 0)
@@ -184,26 +197,33 @@ def write_snapshot(
                 d.attrs["U_I exponent"] = 0.0
                 d.attrs["a-scale exponent"] = ds.a_exponent
                 d.attrs["h-scale exponent"] = 0.0
+                # the same two factors under EAGLE's names, which pynbody reads
+                d.attrs["aexp-scale-exponent"] = ds.a_exponent
+                d.attrs["h-scale-exponent"] = 0.0
                 d.attrs["Conversion factor to CGS (not including cosmological corrections)"] = _cgs_factor(
                     u, unit_system
                 )
-                d.attrs["Description"] = ds.description
+                d.attrs["Description"] = _attr_value(ds.description)
                 for k, v in ds.extra_attrs.items():
-                    d.attrs[k] = v
+                    d.attrs[k] = _attr_value(v)
 
     atomic_h5_write(path, writer)
     log.info("wrote snapshot %s (t = %.6g)", path, time)
 
 
 def _attr_value(value):
+    """An HDF5 attribute value; text is stored as fixed-length ASCII bytes (SWIFT and GADGET do; yt calls
+    ``.decode()`` on ``Header/Code``, which fails on h5py's variable-length strings)."""
     if value is None:
-        return "None"
+        value = "None"
     if isinstance(value, (list, tuple)):
         if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value) and value:
             return np.asarray(value, dtype=np.float64)
-        return str(value)
+        value = str(value)
     if isinstance(value, dict):
-        return str(value)
+        value = str(value)
+    if isinstance(value, str):
+        return np.bytes_(value.encode("utf-8"))
     return value
 
 

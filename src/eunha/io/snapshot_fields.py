@@ -15,6 +15,13 @@ __all__ = ["gas_datasets", "nbody_datasets"]
 
 _L, _V, _M, _RHO = (1, 0, 0, 0), (1, 0, -1, 0), (0, 1, 0, 0), (-3, 1, 0, 0)
 
+#: hydrogen mass fraction assumed for temperatures (primordial gas; the value yt and pynbody also assume)
+HYDROGEN_MASS_FRACTION = 0.76
+#: n_e / n_H of fully ionised primordial gas: 1 + 2 n_He / n_H = 1 + (1 - X) / (2 X).  eunha has no
+#: ionisation network yet; the constant is written as ``ElectronAbundance`` because yt and pynbody need it to
+#: turn InternalEnergy into a temperature, T = (gamma - 1) u mu m_p / k_B with mu = 4 / (1 + 3 X + 4 X x_e).
+ELECTRON_ABUNDANCE_IONISED = 1.0 + (1.0 - HYDROGEN_MASS_FRACTION) / (2.0 * HYDROGEN_MASS_FRACTION)
+
 
 def gas_datasets(gas: ParticleSet, pos, vel, entropy, rho, h, gamma: float) -> dict[str, SnapshotDataset]:
     """Gas datasets from the state at the snapshot time (arrays given explicitly: they may be predicted)."""
@@ -37,6 +44,12 @@ def gas_datasets(gas: ParticleSet, pos, vel, entropy, rho, h, gamma: float) -> d
         "Pressure": SnapshotDataset(pressure, (-1, 1, -2, 0), -3.0 * gamma, "Pressure P = A rho^gamma"),
         "Entropy": SnapshotDataset(
             np.asarray(entropy), (3 * gamma - 1, 1 - gamma, -2, 0), 0.0, "Entropic function A = P / rho^gamma"
+        ),
+        "ElectronAbundance": SnapshotDataset(
+            np.full(len(gas.ids), ELECTRON_ABUNDANCE_IONISED), (0, 0, 0, 0), 0.0,
+            "Electron number per hydrogen atom n_e/n_H; constant (fully ionised primordial gas, X = 0.76): "
+            "eunha has no ionisation network",
+            {"Hydrogen mass fraction": HYDROGEN_MASS_FRACTION},
         ),
     }
 
