@@ -47,6 +47,8 @@ def _fail(msg: str, debug: bool, code: int = EXIT_USAGE) -> int:
         import traceback
 
         traceback.print_exc()
+    # one line whatever the message holds (a path or a value with a newline in it)
+    msg = " ".join(str(msg).splitlines())
     print(f"eunha: error: {msg}", file=sys.stderr)
     return code
 

@@ -48,11 +48,13 @@ def _read_yaml(path: Path) -> dict:
         raise ConfigError(f"{path}: contains NUL bytes; not a YAML parameter file")
     try:
         data = yaml.safe_load(text)
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to be a parameter file") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
+        problem = getattr(exc, "problem", None) or (str(exc).splitlines() or ["unreadable"])[0]
+        raise ConfigError(f"{path}: malformed YAML{where}: {_one_line(problem)}") from None
     if data is None:
         raise ConfigError(f"{path}: the parameter file is empty")
     if not isinstance(data, dict):
@@ -61,8 +63,18 @@ def _read_yaml(path: Path) -> dict:
         )
     for key in data:
         if not isinstance(key, str):
-            raise ConfigError(f"{path}: section names must be strings, got {key!r}")
+            raise ConfigError(f"{path}: section names must be strings, got {_one_line(repr(key))}")
     return data
+
+
+#: longest excerpt of an offending value shown in an error message
+_MAX_SHOWN = 80
+
+
+def _one_line(text: str, limit: int = _MAX_SHOWN) -> str:
+    """``text`` on one line (newlines escaped), cut to ``limit`` characters."""
+    text = " ".join(str(text).split("\n")).replace("\r", " ")
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -94,7 +106,10 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     """Return a copy of ``data`` with every ``-P`` override applied."""
     import copy
 
-    out = copy.deepcopy(data)
+    try:
+        out = copy.deepcopy(data)
+    except RecursionError:
+        raise ConfigError("the parameters are nested too deeply") from None
     for text in overrides:
         parts, value = parse_override(text)
         node = out
@@ -139,10 +154,10 @@ def _validation_message(path: Path | str, exc: ValidationError) -> str:
     inp = err.get("input", None)
     shown = ""
     if kind not in ("missing", "extra_forbidden") and not isinstance(inp, (dict, list)):
-        shown = f" (got {inp!r})"
+        shown = f" (got {_one_line(repr(inp))})"
     more = f" [and {len(exc.errors()) - 1} more problem(s)]" if len(exc.errors()) > 1 else ""
     where = f"{loc}: " if loc else ""
-    return f"{path}: {where}{msg}{shown}{more}"
+    return f"{path}: {_one_line(where, 200)}{_one_line(msg, 300)}{shown}{more}"
 
 
 def validate_parameters(data: dict, source: str = "<parameters>") -> Parameters:
@@ -151,6 +166,8 @@ def validate_parameters(data: dict, source: str = "<parameters>") -> Parameters:
         return Parameters.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(_validation_message(source, exc)) from None
+    except RecursionError:
+        raise ConfigError(f"{source}: nested too deeply to be a parameter file") from None
 
 
 def load_parameters(path: str | os.PathLike, overrides: list[str] | None = None) -> Parameters:
