@@ -17,6 +17,9 @@ Hydro:
   gamma: 1.6666666666666667
   n_ngb: 48
   alpha_viscosity: 1.0
+  # entropy equation made consistent with the nearest-neighbour h (eunha.hydro.solver): without it the point
+  # explosion loses ~5% of its energy in the first steps (the paper's pure entropy scheme)
+  energy_correction: true
 TimeIntegration:
   time_end: 0.1
   courant: 0.15

@@ -209,6 +209,12 @@ class HydroSection(_Section):
     min_density: float = Field(
         0.0, ge=0.0, description="Floor on the SPH density (internal units); 0 disables the floor."
     )
+    energy_correction: bool = Field(
+        False,
+        description="Make the entropy equation consistent with the nearest-neighbour smoothing length: adds "
+        "-(gamma-1) A/rho (drho/dh) (dh/dt_kNN - h div v / ndim) to dA/dt, so total energy is conserved "
+        "(eunha.hydro.solver); off = the paper's scheme, in which entropy changes only through viscosity.",
+    )
 
     @field_validator("gamma", "alpha_viscosity", "min_density")
     @classmethod
