@@ -122,6 +122,7 @@ class Simulation:
         self.woken_total = 0
         self.particle_updates = 0
         self._step_log = None
+        self._bin_log = None
         self._wall_start = _time.perf_counter()
 
     # ------------------------------------------------------------------------------------------------
@@ -150,6 +151,8 @@ class Simulation:
             raise RunError(f"output directory {self.output_dir}: not writable ({exc.strerror or exc})") from None
         (self.output_dir / "used_parameters.yml").write_text(dump_parameters(self.params))
         self._step_log = open(self.output_dir / "timesteps.txt", "w")
+        self._bin_log = open(self.output_dir / "timebins.txt", "w")
+        self._bin_log.write("# step time  then bin:active_count for each occupied time bin (step = 2**bin ticks)\n")
         self._step_log.write("# step time dt n_active E_kin E_int E_pot E_tot "
                              + " ".join(f"wall_{p}" for p in _PHASES) + "\n")
 
@@ -445,9 +448,15 @@ class Simulation:
             t0 = _time.perf_counter()
             self._kick(active, "first")
             self.phase_time["kick_drift"] += _time.perf_counter() - t0
-        self._log_step(t_next, t_next - t_now, n_active, energies)
+        bins = np.concatenate([ps.time_bin[active[k]] for k, ps in self.particles.items()]).astype(np.int64)
+        self._log_step(t_next, t_next - t_now, n_active, energies, np.bincount(bins) if bins.size else None)
 
-    def _log_step(self, t, dt, n_active, energies) -> None:
+    def _log_step(self, t, dt, n_active, energies, bin_counts=None) -> None:
+        per_bin = ""
+        if bin_counts is not None:
+            per_bin = " ".join(f"{b}:{c}" for b, c in enumerate(bin_counts) if c)
+            if getattr(self, "_bin_log", None) is not None:
+                self._bin_log.write(f"{self.step_count} {t:.10g} {per_bin}\n")
         if self._step_log is not None:
             walls = " ".join(f"{self.phase_time[p]:.4f}" for p in _PHASES)
             ek, ei, ep = energies
@@ -459,8 +468,8 @@ class Simulation:
             frac = (t - self.timeline.t_begin) / (self.timeline.t_end - self.timeline.t_begin)
             eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
             de = (self.energy_last - self.energy_initial) / abs(self.energy_initial)
-            log.info("step %6d  t = %.6g  dt = %.3e  active = %d  dE/E = %+.2e  wall = %.1f s  eta = %.1f s",
-                     self.step_count, t, dt, n_active, de, wall, eta)
+            log.info("step %6d  t = %.6g  dt = %.3e  active = %d [bin:n %s]  dE/E = %+.2e  wall = %.1f s  "
+                     "eta = %.1f s", self.step_count, t, dt, n_active, per_bin, de, wall, eta)
 
     def run(self) -> RunSummary:
         """Run to the end time; returns a :class:`RunSummary`."""
@@ -480,6 +489,7 @@ class Simulation:
         finally:
             if self._step_log is not None:
                 self._step_log.close()
+                self._bin_log.close()
         wall = _time.perf_counter() - self._wall_start
         summary = RunSummary(self.step_count, wall, list(self.snapshots), self.energy_initial,
                              self.energy_last, self.output_dir,
