@@ -154,7 +154,7 @@ class Simulation:
         self._bin_log = open(self.output_dir / "timebins.txt", "w")
         self._bin_log.write("# step time  then bin:active_count for each occupied time bin (step = 2**bin ticks)\n")
         self._step_log.write("# step time dt n_active E_kin E_int E_pot E_tot "
-                             + " ".join(f"wall_{p}" for p in _PHASES) + "\n")
+                             + " ".join(f"wall_{p}" for p in _PHASES) + " P_x P_y P_z\n")
 
     # -- physics pieces -------------------------------------------------------------------------------
     def _t_mid(self, ps: ParticleSet) -> np.ndarray:
@@ -460,8 +460,11 @@ class Simulation:
         if self._step_log is not None:
             walls = " ".join(f"{self.phase_time[p]:.4f}" for p in _PHASES)
             ek, ei, ep = energies
+            # total momentum at full sync points (all velocities full-step), NaN elsewhere
+            mom = (sum(np.sum(ps.mass[:, None] * ps.vel, axis=0) for ps in self.particles.values())
+                   if np.isfinite(ek) else np.full(3, np.nan))
             self._step_log.write(f"{self.step_count} {t:.10g} {dt:.6g} {n_active} {ek:.10g} {ei:.10g} {ep:.10g} "
-                                 f"{ek + ei + ep:.10g} {walls}\n")
+                                 f"{ek + ei + ep:.10g} {walls} {mom[0]:.10g} {mom[1]:.10g} {mom[2]:.10g}\n")
         every = self.params.Output.log_every
         if self.step_count % every == 0 or self.timeline.done():
             wall = _time.perf_counter() - self._wall_start
