@@ -148,3 +148,20 @@ def test_readme_template_is_current():
     block = readme.split("<!-- template:begin -->")[1].split("<!-- template:end -->")[0]
     block = block.strip().removeprefix("```yaml").removesuffix("```").strip()
     assert block == parameters_template().strip()
+
+
+@pytest.mark.parametrize("section, key, value", [
+    ("InitialConditions", "mass", float("inf")),
+    ("InitialConditions", "scale_radius", float("nan")),
+    ("Gravity", "softening", float("inf")),
+    ("Gravity", "theta", float("nan")),
+])
+def test_non_finite_floats_refused_everywhere(tmp_path, section, key, value):
+    """Regression (found by the fuzz suite with a newer hypothesis): inf passed bare gt=0 constraints."""
+    data = {"Run": {"dimension": 3, "periodic": False},
+            "InitialConditions": {"type": "plummer", "particles": 10},
+            "Hydro": {"enabled": False}, "Gravity": {"enabled": True, "G": 1.0},
+            "TimeIntegration": {"time_end": 1.0}}
+    data[section][key] = value
+    with pytest.raises(ConfigError, match=f"{section}.{key}: Input should be a finite number"):
+        load_parameters(write(tmp_path, yaml.safe_dump(data)))

@@ -37,7 +37,9 @@ __all__ = [
 class _Section(BaseModel):
     """Base for every section: unknown keys are errors, values are validated on assignment too."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    # allow_inf_nan=False: NaN and +-inf are refused for every float of every section (found by the fuzz suite:
+    # `mass: .inf` passed a bare gt=0 constraint)
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 def _finite(v: float, name: str) -> float:
