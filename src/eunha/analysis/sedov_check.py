@@ -125,6 +125,9 @@ def plot_sedov(snapshots: dict, E: float, rho0: float, gamma: float, path, n_bin
         ax.plot(rr, q, "k-", lw=1.2, label="Sedov-Taylor" if name == "density" else None)
         ax.set_ylabel(name)
     axes[1].set_yscale("log")
+    # outliers (e.g. a run without the limiter) must not squash the comparison with the exact curve
+    axes[0].set_ylim(0.0, 1.4 * np.nanmax(rho_e))
+    axes[2].set_ylim(0.0, 2.0 * np.nanmax(p_e))
     axes[0].legend(fontsize=7)
     axes[0].set_title(f"Sedov blast, t = {t:g}")
     axes[-1].set_xlabel("r")
