@@ -118,13 +118,9 @@ def morton_keys(pos, ndim, origin, root_half, max_level):
     return keys
 
 
-@njit(cache=True)
-def _common_level(ka, kb, ndim, max_level):
-    """Number of leading ``ndim``-bit digits shared by keys ``ka`` and ``kb`` (capped at max_level)."""
-    x = ka ^ kb
-    if x == 0:
-        return max_level
-    # position of the highest set bit (binary search, keys are non-negative int64)
+@njit(cache=True, inline="always")
+def bit_length(x):
+    """Number of bits of a non-negative int64 (0 for 0)."""
     b = 0
     if x >> 32:
         x >>= 32
@@ -142,7 +138,18 @@ def _common_level(ka, kb, ndim, max_level):
         x >>= 2
         b += 2
     if x >> 1:
+        x >>= 1
         b += 1
+    return b + x
+
+
+@njit(cache=True)
+def _common_level(ka, kb, ndim, max_level):
+    """Number of leading ``ndim``-bit digits shared by keys ``ka`` and ``kb`` (capped at max_level)."""
+    x = ka ^ kb
+    if x == 0:
+        return max_level
+    b = bit_length(x) - 1  # position of the highest set bit
     total = ndim * max_level
     lev = (total - 1 - b) // ndim
     lev = min(lev, max_level)

@@ -46,6 +46,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from ._build import bit_length
+
 # Relative slack on squared pruning radii: covers the few-ulp differences between the box distance
 # and a particle distance computed in another order (1e-10 >> 1e-16 round-off, costs nothing).
 PRUNE_REL = 1.0e-10
@@ -1250,29 +1252,6 @@ def support_sq(h):
     return out
 
 
-@njit(cache=True)
-def _bit_length(x):
-    """Number of bits of a non-negative int64 (0 for 0)."""
-    b = 0
-    if x >> 32:
-        x >>= 32
-        b += 32
-    if x >> 16:
-        x >>= 16
-        b += 16
-    if x >> 8:
-        x >>= 8
-        b += 8
-    if x >> 4:
-        x >>= 4
-        b += 4
-    if x >> 2:
-        x >>= 2
-        b += 2
-    if x >> 1:
-        x >>= 1
-        b += 1
-    return b + x
 
 
 @njit(cache=True)
@@ -1297,8 +1276,8 @@ def _sort_by_id(m, sx, sy, sz, sh, sid, tx, ty, tz, th, tid, ka, kb, cnt):
         hi = max(hi, v)
     if ndesc == 0:
         return False
-    sb = _bit_length(m - 1)
-    nbits = _bit_length(hi - lo)
+    sb = bit_length(m - 1)
+    nbits = bit_length(hi - lo)
     src = ka
     dst = kb
     if sb + nbits > 62:
