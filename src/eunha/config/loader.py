@@ -124,7 +124,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
 
 
 #: discriminator tags that pydantic puts into error locations of tagged unions (not keys of the file)
-_UNION_TAGS = ("riemann", "sedov", "plummer", "two_body", "file", "hernquist")
+_UNION_TAGS = ("riemann", "sedov", "plummer", "two_body", "file", "cosmological", "zeldovich", "glass", "hernquist")
 
 
 def _format_loc(loc: tuple) -> str:
@@ -181,8 +181,10 @@ def load_parameters(path: str | os.PathLike, overrides: list[str] | None = None)
         data = apply_overrides(data, overrides)
     params = validate_parameters(data, str(path))
     ic = params.InitialConditions
-    if getattr(ic, "type", None) == "file" and not os.path.isabs(ic.path):
-        ic.path = str((path.parent / ic.path).resolve())
+    for key in ("path", "glass_file", "power_spectrum_file"):
+        value = getattr(ic, key, None)
+        if isinstance(value, str) and not os.path.isabs(value):
+            setattr(ic, key, str((path.parent / value).resolve()))
     return params
 
 

@@ -31,6 +31,11 @@ __all__ = [
     "PlummerICs",
     "TwoBodyICs",
     "ExternalPotential",
+    "CosmologySection",
+    "CosmologicalICs",
+    "ZeldovichICs",
+    "GlassICs",
+    "RestartsSection",
 ]
 
 
@@ -131,10 +136,25 @@ class RiemannICs(_Section):
 
 
 class FileICs(_Section):
-    """Initial conditions read from an HDF5 file in the eunha / GADGET layout (/PartType0 ...)."""
+    """Initial conditions read from an HDF5 file in the eunha / GADGET layout (/PartType0 ...).
+
+    Files written by other tools (MUSIC, monofonIC, N-GenIC style ``/Header`` + ``/PartType*``) usually have
+    their own units and GADGET's velocity convention (stored velocity = peculiar velocity / sqrt(a)); give
+    them with ``units`` and ``gadget_velocities`` and the reader converts to the run's internal units.
+    """
 
     type: Literal["file"] = "file"
     path: str = Field(..., description="Path of the HDF5 initial-condition file (relative to the parameter file).")
+    units: UnitsSection | None = Field(
+        None,
+        description="Units of the file's values (cgs factors, same h-scaling as the run's Units); null: the "
+        "file is in the run's internal units.",
+    )
+    gadget_velocities: bool | None = Field(
+        None,
+        description="The file stores GADGET velocities v_peculiar / sqrt(a) (MUSIC, monofonIC, N-GenIC); null: "
+        "true in cosmological runs, false otherwise.",
+    )
 
 
 class SedovICs(_Section):
@@ -187,9 +207,125 @@ class TwoBodyICs(_Section):
     eccentricity: float = Field(0.5, ge=0, lt=1, description="Eccentricity of the orbit.")
 
 
+class CosmologicalICs(_Section):
+    """Cosmological initial conditions (paper section 6.5): Gaussian random field from the CAMB linear power
+    spectrum, Zel'dovich + second-order Lagrangian displacements (2LPT) of a lattice or glass pre-IC, dark
+    matter displaced by the CDM field and gas by the baryon field, at the start of the run
+    (``TimeIntegration.time_begin`` is the initial scale factor).  Needs ``Cosmology.enabled: true``.
+    """
+
+    type: Literal["cosmological"] = "cosmological"
+    particles_per_side: int = Field(32, ge=2, le=4096, description="Particles per box side for each species (N^3 each).")
+    gas: bool = Field(False, description="Also create N^3 gas (SPH) particles displaced by the baryon field.")
+    lpt_order: Literal[1, 2] = Field(2, description="1: Zel'dovich displacements only; 2: add the 2LPT term.")
+    pre_ics: Literal["lattice", "glass"] = Field("lattice", description="Unperturbed particle load.")
+    glass_file: str | None = Field(
+        None, description="Glass file written by `eunha glass` (tiled to fill the box); needed for pre_ics: glass."
+    )
+    fixed_amplitude: bool = Field(
+        False, description="Fix every mode's amplitude to the mean (Angulo & Pontzen 2016); only phases are random."
+    )
+    phase_flip: bool = Field(False, description="Shift every phase by pi (the second run of a paired set).")
+    power_spectrum: Literal["camb", "file"] = Field(
+        "camb", description="Linear spectrum source: the camb package, or a table (power_spectrum_file)."
+    )
+    power_spectrum_file: str | None = Field(
+        None,
+        description="Table with columns k [h/Mpc], P_cdm, P_baryon [(Mpc/h)^3] at z = 0 (rescaled to sigma8 "
+        "and grown with D1); for power_spectrum: file.",
+    )
+    gas_temperature_K: float | None = Field(
+        None, gt=0, description="Mean gas temperature at the start (K); null: CAMB's recombination (Recfast)."
+    )
+
+
+class ZeldovichICs(_Section):
+    """Zel'dovich pancake: one plane wave along x on a 3D lattice of dark-matter particles (exact in 1D until
+    shell crossing at ``a_crossing``).  Needs ``Cosmology.enabled: true``."""
+
+    type: Literal["zeldovich"] = "zeldovich"
+    particles_per_side: int | list[int] = Field(
+        32, description="Lattice size: one number, or [nx, ny, nz] (the wave runs along x)."
+    )
+    a_crossing: float = Field(..., gt=0, description="Scale factor at which the first shell crossing happens.")
+
+    @field_validator("particles_per_side")
+    @classmethod
+    def _n(cls, v):
+        vals = [v] if isinstance(v, int) else list(v)
+        if isinstance(v, list) and len(v) != 3:
+            raise ValueError("particles_per_side must be a number or a list of three numbers")
+        for x in vals:
+            if not 1 <= x <= 4096:
+                raise ValueError(f"particles_per_side entries must be in [1, 4096], got {x}")
+        return v
+
+
+class GlassICs(_Section):
+    """Gas on a glass read from a file written by `eunha glass` (tiled to the box), uniform density and
+    pressure; for tests of the glass itself and as a quiet start."""
+
+    type: Literal["glass"] = "glass"
+    glass_file: str = Field(..., description="Glass file written by `eunha glass`.")
+    tiles: int = Field(1, ge=1, le=64, description="Copies of the glass per box side.")
+    density: float = Field(1.0, gt=0, description="Gas density (internal units).")
+    pressure: float = Field(1.0, gt=0, description="Gas pressure (internal units).")
+
+
 InitialConditions = Annotated[
-    Union[RiemannICs, SedovICs, PlummerICs, TwoBodyICs, FileICs], Field(discriminator="type")
+    Union[RiemannICs, SedovICs, PlummerICs, TwoBodyICs, FileICs, CosmologicalICs, ZeldovichICs, GlassICs],
+    Field(discriminator="type"),
 ]
+
+
+class CosmologySection(_Section):
+    """Expanding background (paper section 2): LCDM with optional curvature and radiation.
+
+    With ``enabled: true`` the run integrates the comoving equations of motion (eunha.simulation): positions
+    are comoving, velocities are the canonical momenta p = a^2 dx/dt, ``TimeIntegration.time_begin``,
+    ``time_end``, ``max_step`` and ``Output.times`` are scale factors (max_step: in ln a), and the box must be a
+    periodic cube.  Defaults: the paper's WMAP-5 cosmology.
+    """
+
+    enabled: bool = Field(False, description="Comoving integration in an expanding background.")
+    Omega_m: float = Field(0.26, gt=0, le=10, description="Matter density parameter today (CDM + baryons).")
+    Omega_lambda: float = Field(0.74, ge=-10, le=10, description="Cosmological-constant density parameter today.")
+    Omega_b: float = Field(0.044, ge=0, le=10, description="Baryon density parameter today.")
+    Omega_r: float = Field(0.0, ge=0, le=1, description="Radiation density parameter today.")
+    h: float = Field(0.72, gt=0, le=10, description="H0 = 100 h km/s/Mpc.")
+    sigma8: float = Field(0.76, gt=0, le=10, description="rms linear density in 8 Mpc/h spheres today.")
+    n_s: float = Field(0.96, gt=0, le=10, description="Spectral index of the primordial power spectrum.")
+    h_scaled_units: bool = Field(
+        True,
+        description="Units lengths and masses carry 1/h (GADGET's Mpc/h, 1e10 Msun/h): H0 = 100 in km/s per "
+        "Units length; false: H0 = 100 h.",
+    )
+
+    @model_validator(mode="after")
+    def _baryons(self):
+        if self.Omega_b > self.Omega_m:
+            raise ValueError(f"Omega_b ({self.Omega_b}) must not exceed Omega_m ({self.Omega_m})")
+        return self
+
+    def model(self):
+        """The :class:`eunha.cosmology.Cosmology` these parameters describe."""
+        from ..cosmology import Cosmology
+
+        return Cosmology(Omega_m=self.Omega_m, Omega_lambda=self.Omega_lambda, h=self.h, Omega_b=self.Omega_b,
+                         Omega_r=self.Omega_r, sigma8=self.sigma8, n_s=self.n_s)
+
+
+class RestartsSection(_Section):
+    """Restart files (eunha.io.restart): the complete state, to continue a run bit for bit (`eunha run --restart`)."""
+
+    enabled: bool = Field(True, description="Write restart files.")
+    interval_wall_minutes: float = Field(60.0, gt=0, description="Wall-clock minutes between restart files.")
+    keep: int = Field(2, ge=1, le=1000, description="Number of restart files kept (oldest removed first).")
+    directory: str | None = Field(None, description="Restart directory; default <output directory>/restart.")
+    on_signal: bool = Field(
+        True, description="On SIGTERM / SIGINT write a restart file and stop cleanly (batch wall-clock limits)."
+    )
+
 
 
 class HydroSection(_Section):
@@ -261,6 +397,12 @@ class GravitySection(_Section):
     eta_velocity: float = Field(
         0.0, ge=0, description="Step criterion dt = eta_velocity eps / |v| (paper eq. 26); 0 switches it off."
     )
+    softening_max_physical: float | None = Field(
+        None,
+        gt=0,
+        description="Cosmological runs: the comoving softening is capped so that the physical one a*eps never "
+        "exceeds this (internal length units); null: eps stays comoving.",
+    )
     external: list[ExternalPotential] = Field(default_factory=list, description="External potential terms.")
 
 
@@ -314,7 +456,17 @@ class OutputSection(_Section):
     basename: str = Field("snapshot", pattern=r"^[A-Za-z0-9_.-]+$", description="Snapshot file name prefix.")
     times: list[float] = Field(
         default_factory=list,
-        description="Simulation times at which snapshots are written; a snapshot is always written at time_end.",
+        description="Simulation times (scale factors in cosmological runs) at which snapshots are written; a "
+        "snapshot is always written at time_end.",
+    )
+    redshifts: list[float] = Field(
+        default_factory=list, description="Cosmological runs: also write snapshots at these redshifts."
+    )
+    files_per_snapshot: int = Field(
+        1, ge=1, le=4096, description="Split each snapshot into this many files (NumFilesPerSnapshot)."
+    )
+    progress_bar: bool = Field(
+        True, description="Live progress bar (tqdm) when the log goes to a terminal; the step log is always written."
     )
     initial_snapshot: bool = Field(False, description="Also write a snapshot of the initial conditions.")
     log_every: int = Field(100, ge=1, description="Write a progress line to the log every this many steps.")
@@ -322,11 +474,13 @@ class OutputSection(_Section):
         True, description="Run the problem's analytic comparison (figure + errors) at the end, where one exists."
     )
 
-    @field_validator("times")
+    @field_validator("times", "redshifts")
     @classmethod
-    def _fin_times(cls, v):
+    def _fin_times(cls, v, info):
         for t in v:
-            _finite(t, "times")
+            _finite(t, info.field_name)
+            if info.field_name == "redshifts" and t <= -1:
+                raise ValueError(f"redshifts must be > -1, got {t}")
         return sorted(v)
 
 
@@ -340,16 +494,47 @@ class Parameters(_Section):
     Gravity: GravitySection = Field(default_factory=GravitySection)
     TimeIntegration: TimeIntegrationSection
     Output: OutputSection = Field(default_factory=OutputSection)
+    Cosmology: CosmologySection = Field(default_factory=CosmologySection)
+    Restarts: RestartsSection = Field(default_factory=RestartsSection)
+
+    def output_times(self) -> list[float]:
+        """Every snapshot time on the run's clock (scale factors in cosmological runs), sorted."""
+        times = set(self.Output.times) | {self.TimeIntegration.time_end}
+        times |= {1.0 / (1.0 + z) for z in self.Output.redshifts}
+        return sorted(times)
 
     @model_validator(mode="after")
     def _cross_checks(self):
         ti = self.TimeIntegration
-        for t in self.Output.times:
+        ic = self.InitialConditions
+        cosmo = self.Cosmology
+        if cosmo.enabled:
+            if ti.time_begin <= 0 or ti.time_end > 10:
+                raise ValueError(f"with Cosmology.enabled, TimeIntegration.time_begin and time_end are scale "
+                                 f"factors in (0, 10]; got {ti.time_begin} and {ti.time_end}")
+            box = self.Run.box_vector()
+            if self.Run.dimension != 3 or not self.Run.periodic or not (box[0] == box[1] == box[2]):
+                raise ValueError("Cosmology.enabled needs Run.dimension = 3, Run.periodic = true and a cubic box")
+            if not self.Gravity.enabled:
+                raise ValueError("Cosmology.enabled needs Gravity.enabled = true")
+        else:
+            if isinstance(ic, (CosmologicalICs, ZeldovichICs)):
+                raise ValueError(f"InitialConditions.type {ic.type} needs Cosmology.enabled = true")
+            if self.Output.redshifts:
+                raise ValueError("Output.redshifts needs Cosmology.enabled = true (use Output.times)")
+        if isinstance(ic, CosmologicalICs):
+            if ic.pre_ics == "glass" and not ic.glass_file:
+                raise ValueError("InitialConditions.pre_ics glass needs InitialConditions.glass_file")
+            if ic.power_spectrum == "file" and not ic.power_spectrum_file:
+                raise ValueError("InitialConditions.power_spectrum file needs InitialConditions.power_spectrum_file")
+        if isinstance(ic, GlassICs) and self.Run.dimension != 3:
+            raise ValueError("InitialConditions.type glass needs Run.dimension = 3")
+        for t in self.output_times():
             if t < ti.time_begin or t > ti.time_end:
                 raise ValueError(
-                    f"Output.times: {t} lies outside [time_begin, time_end] = [{ti.time_begin}, {ti.time_end}]"
+                    f"Output.times / redshifts: {t} lies outside [time_begin, time_end] = "
+                    f"[{ti.time_begin}, {ti.time_end}]"
                 )
-        ic = self.InitialConditions
         if isinstance(ic, (PlummerICs, TwoBodyICs)) and (self.Run.dimension != 3 or not self.Gravity.enabled):
             raise ValueError(f"InitialConditions.type {ic.type} needs Run.dimension = 3 and Gravity.enabled = true")
         if self.Gravity.enabled and self.Run.periodic:
