@@ -9,6 +9,7 @@ from __future__ import annotations
 from ..config.schema import Parameters
 from ..particles import ParticleSet
 from .from_file import read_initial_conditions
+from .glass import make_glass_box
 from .problems.riemann import make_riemann
 from .problems.nbody import make_plummer, make_two_body
 from .problems.sedov import make_sedov
@@ -30,6 +31,7 @@ GENERATORS = {
     "plummer": make_plummer,
     "two_body": make_two_body,
     "file": _from_file,
+    "glass": make_glass_box,
 }
 
 
