@@ -13,6 +13,7 @@ from .glass import make_glass_box
 from .problems.riemann import make_riemann
 from .problems.nbody import make_plummer, make_two_body
 from .problems.sedov import make_sedov
+from .problems.zeldovich import make_zeldovich
 
 __all__ = ["GENERATORS", "make_initial_conditions", "ICError"]
 
@@ -31,6 +32,7 @@ GENERATORS = {
     "plummer": make_plummer,
     "two_body": make_two_body,
     "file": _from_file,
+    "zeldovich": make_zeldovich,
     "glass": make_glass_box,
 }
 
