@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from ..config.schema import Parameters
 from ..particles import ParticleSet
+from .cosmological import make_cosmological
 from .from_file import read_initial_conditions
 from .glass import make_glass_box
 from .problems.riemann import make_riemann
@@ -34,6 +35,7 @@ GENERATORS = {
     "file": _from_file,
     "zeldovich": make_zeldovich,
     "glass": make_glass_box,
+    "cosmological": make_cosmological,
 }
 
 
