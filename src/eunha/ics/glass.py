@@ -400,8 +400,9 @@ def plot_glass_power(path: str | os.PathLike, glass: np.ndarray, poisson: np.nda
                      n_grid: int | None = None, title: str | None = None) -> dict:
     """Figure of ``P(k) / P_shot`` of a unit-box glass (and optionally of its Poisson start); returns the spectra.
 
-    ``P_shot = 1/N`` (unit box); CIC with interlacing on a mesh of ``n_grid`` (default twice the particles
-    per side, so ``k_Ny`` is the particle Nyquist frequency ``pi N^(1/3)`` times 2).
+    ``P_shot = 1/N`` (unit box); CIC with interlacing on a mesh of ``n_grid`` cells per side (default four
+    times the particles per side: the mesh Nyquist frequency is then ``4 pi N^(1/3)``, beyond the glass's
+    peak near ``2 pi / d``).
     """
     import matplotlib
 
@@ -411,7 +412,7 @@ def plot_glass_power(path: str | os.PathLike, glass: np.ndarray, poisson: np.nda
     from ..analysis.power_spectrum import power_spectrum
 
     n_side = max(2, round(glass.shape[0] ** (1.0 / 3.0)))
-    ng = int(n_grid) if n_grid else 2 * n_side
+    ng = int(n_grid) if n_grid else 4 * n_side
     out = {"glass": power_spectrum(glass, 1.0, ng, assignment="cic", interlace=True)}
     if poisson is not None:
         out["poisson"] = power_spectrum(poisson, 1.0, ng, assignment="cic", interlace=True)
