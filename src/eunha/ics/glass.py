@@ -10,8 +10,9 @@ particles, so the uniform state is the equilibrium and any density excess pushes
 motion is over-damped (velocities are reset to zero every step, i.e. gradient descent on the potential
 energy)::
 
-    x_i <- x_i + tau a_i,      a_i = + (TreePM gravitational acceleration of particle i) * (-1),
-    tau = step_factor / (4 pi G rho).
+    x_i <- x_i + tau a_i,      a_i = -g_i,      tau = step_factor / (4 pi G rho),
+
+with ``g_i`` the periodic TreePM gravitational acceleration of particle ``i``.
 
 Why this step: for an over-damped motion ``v = tau a / dt`` the continuity equation with the repulsive
 Poisson equation ``div a = + 4 pi G rho delta`` gives ``delta <- (1 - 4 pi G rho tau) delta`` on every scale
@@ -28,12 +29,14 @@ the mesh).  Softening: Plummer-equivalent ``eps = softening * d`` with ``d = N^(
 ``~0.9 d``); it only tames the first steps.
 
 Convergence: the residual of a step is the rms displacement ``sqrt(<|tau a_i|^2>) / d`` (in mean spacings);
-the relaxation stops when it falls below ``tolerance`` or after ``max_steps``.  Measured (16^3 and 32^3,
-theta 0.5, defaults): after ~20 steps ``P(k)`` at the fundamental mode is 1e-5 (16^3) of the Poisson shot
-noise ``1/N``; the residual decays roughly as 0.2/step and reaches 1e-3 after ~200 steps; the minimum
-nearest-neighbour distance is then ~0.93 d (Poisson: ~0.2 d for 4096 particles).  The glass is not a
-perfect minimum (soft transverse modes relax slowly) but its low-k power (``P/P_shot ~ 1e-7`` to ``1e-5``
-over the first four bins for 32^3) is what pre-initial conditions need.
+the relaxation stops when it falls below ``tolerance`` or after ``max_steps``.  Measured (theta 0.5, defaults;
+examples/glass/README.md): after ~20 steps ``P(k)`` at the fundamental mode of a 16^3 glass is ~1e-5 of the
+Poisson shot noise ``1/N``; the residual decays roughly as 0.2/step and reaches 1e-3 after ~200 steps
+(206 for 32^3 and 16^3, seed 42).  The 32^3 glass then has ``P/P_shot`` = 2.7e-8, 3.1e-7, 1.1e-6, 3.3e-6 in
+the bins at 1.3, 2.2, 3.1, 4.1 ``k_f`` (rising as ``k^4``), a minimum nearest-neighbour distance of 0.92 ``d``
+(a Poisson load: ~0.01 ``d``) and no axis-versus-diagonal anisotropy beyond the mode scatter.  The glass is
+not a perfect minimum (soft transverse modes relax slowly, as 1/steps), but its low-k power is what
+pre-initial conditions need.
 
 File format (``write_glass`` / ``read_glass``): HDF5, dataset ``Coordinates`` (N, 3) float64 in units of the
 box side (unit box), root attributes ``BoxSize = 1.0``, ``NumPart``, ``Seed``, ``Steps``, ``Code = "eunha glass"``
