@@ -141,3 +141,41 @@ def test_power_command_table_and_files(tmp_path, snap, capsys):
     bad = parser.parse_args([str(tmp_path / "missing.hdf5")])
     with pytest.raises(ValueError, match="missing.hdf5"):
         power_command(bad)
+
+
+def test_multi_file_snapshot(tmp_path, snap):
+    """A snapshot split over two files (GADGET naming) gives the spectra of the whole; a lost file is an error."""
+    with h5py.File(snap, "r") as f:
+        data = {t: (f[f"PartType{t}/Coordinates"][...], f[f"PartType{t}/Masses"][...]) for t in (0, 1)}
+    n = N_SIDE**3
+    cuts = {0: n // 3, 1: n // 2}
+    for i in range(2):
+        with h5py.File(tmp_path / f"multi.{i}.hdf5", "w") as f:
+            h = f.create_group("Header")
+            h.attrs["BoxSize"] = L
+            h.attrs["NumFilesPerSnapshot"] = 2
+            h.attrs["NumPart_Total"] = np.array([n, n, 0, 0, 0, 0])
+            for t, (pos, mass) in data.items():
+                sl = slice(0, cuts[t]) if i == 0 else slice(cuts[t], None)
+                g = f.create_group(f"PartType{t}")
+                g.create_dataset("Coordinates", data=pos[sl])
+                g.create_dataset("Masses", data=mass[sl])
+    whole = snapshot_power_spectra(snap, 32)
+    for name in ("multi.1.hdf5", "multi.hdf5"):  # any file of the set, or its base name
+        split = snapshot_power_spectra(tmp_path / name, 32)
+        for s in whole:
+            assert split[s]["n_particles"] == whole[s]["n_particles"]
+            assert np.allclose(split[s]["P"], whole[s]["P"], rtol=1e-12, atol=1e-30)
+    (tmp_path / "multi.1.hdf5").unlink()
+    with pytest.raises(ValueError, match=r"multi\.1\.hdf5: snapshot not found"):
+        snapshot_power_spectra(tmp_path / "multi.0.hdf5", 32)
+
+
+def test_default_species_are_those_present(tmp_path):
+    path = write_snap(tmp_path / "gas_only.hdf5", dm=False)
+    assert list(snapshot_power_spectra(path, 16, species=None)) == ["all", "gas"]
+    parser = argparse.ArgumentParser()
+    add_power_arguments(parser)
+    assert power_command(parser.parse_args([str(path), "--grid", "16"])) == 0
+    with pytest.raises(ValueError, match="species dm"):
+        power_command(parser.parse_args([str(path), "--species", "dm"]))

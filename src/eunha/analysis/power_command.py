@@ -4,7 +4,8 @@ r"""``eunha analyse power SNAPSHOT``: matter power spectra of a snapshot, all ma
                                  [--species all,dm,gas] [--plot PNG] [--output TXT]
 
 Species: ``all`` (every ``PartType*`` group with coordinates, mass-weighted), ``gas`` (PartType0),
-``dm`` (PartType1), ``stars`` (PartType4).  Each spectrum is
+``dm`` (PartType1), ``stars`` (PartType4); by default ``all`` and each of the others the snapshot holds
+(a species asked for explicitly must be present).  Each spectrum is
 :func:`eunha.analysis.power_spectrum.power_spectrum` (``P(k) = V <|delta_k|^2>``, interlaced and
 window-deconvolved, linear bins of width ``k_f = 2 pi / L`` up to ``k_Ny = pi n_grid / L``), with masses as
 weights; the shot noise ``P_shot = V sum m^2 / (sum m)^2`` is reported, not subtracted.
@@ -20,6 +21,7 @@ import argparse
 import logging
 import math
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -32,14 +34,17 @@ __all__ = ["SPECIES", "add_power_arguments", "format_power_table", "power_comman
 
 log = logging.getLogger(__name__)
 
-#: Species name -> GADGET particle types (``all``: every type present).
-SPECIES = {"gas": (0,), "dm": (1,), "stars": (4,), "all": (0, 1, 2, 3, 4, 5)}
+#: Species name -> GADGET particle types (``all``: every type present), in the order they are reported.
+SPECIES = {"all": (0, 1, 2, 3, 4, 5), "dm": (1,), "gas": (0,), "stars": (4,)}
 #: Largest automatic mesh.
 AUTO_GRID_MAX = 512
 
 
-def _read_types(path: Path) -> tuple[float, dict[int, tuple[np.ndarray, np.ndarray]], dict]:
-    """Box side and ``{ptype: (pos, mass)}`` of every group with Coordinates; header attributes."""
+_MULTI_FILE = re.compile(r"^(?P<stem>.+)\.(?P<index>\d+)\.hdf5$")
+
+
+def _read_file(path: Path) -> tuple[float, dict[int, tuple[np.ndarray, np.ndarray]], dict]:
+    """Box side, ``{ptype: (pos, mass)}`` of every non-empty group with Coordinates, and the header of one file."""
     if not path.exists():
         raise ValueError(f"{path}: snapshot not found")
     if path.is_dir():
@@ -48,41 +53,87 @@ def _read_types(path: Path) -> tuple[float, dict[int, tuple[np.ndarray, np.ndarr
         f = h5py.File(path, "r")
     except OSError as exc:
         raise ValueError(f"{path}: not a readable HDF5 snapshot ({exc})") from None
-    with f:
-        if "Header" not in f or "BoxSize" not in f["Header"].attrs:
-            raise ValueError(f"{path}: not a snapshot (no /Header with a BoxSize attribute)")
-        hdr = dict(f["Header"].attrs)
-        box = np.atleast_1d(np.asarray(hdr["BoxSize"], dtype=np.float64))
-        if box.size == 3 and not np.allclose(box, box[0], rtol=1e-12, atol=0.0):
-            raise ValueError(f"{path}: power spectra need a cubic box, BoxSize = {box.tolist()}")
-        if box.size not in (1, 3) or not (np.isfinite(box[0]) and box[0] > 0):
-            raise ValueError(f"{path}: invalid BoxSize {box.tolist()}")
-        mass_table = np.asarray(hdr.get("MassTable", np.zeros(6)), dtype=np.float64).ravel()
-        groups: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        for ptype in range(6):
-            name = f"PartType{ptype}"
-            if name not in f or "Coordinates" not in f[name]:
-                continue
-            pos = np.asarray(f[name]["Coordinates"][...], dtype=np.float64)
-            if pos.ndim != 2 or pos.shape[1] != 3:
-                raise ValueError(f"{path}: {name}/Coordinates must have shape (N, 3), got {pos.shape}")
-            if pos.shape[0] == 0:
-                continue
-            if "Masses" in f[name]:
-                mass = np.asarray(f[name]["Masses"][...], dtype=np.float64).ravel()
-                if mass.shape[0] != pos.shape[0]:
-                    raise ValueError(f"{path}: {name}/Masses has {mass.shape[0]} entries for "
-                                     f"{pos.shape[0]} particles")
-            elif ptype < mass_table.size and mass_table[ptype] > 0:
-                mass = np.full(pos.shape[0], mass_table[ptype])
-            else:
-                raise ValueError(f"{path}: {name} has no Masses dataset and no Header MassTable entry")
-            if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(mass))):
-                raise ValueError(f"{path}: {name} has non-finite Coordinates or Masses")
-            if np.any(mass < 0) or not mass.sum() > 0:
-                raise ValueError(f"{path}: {name} needs non-negative masses with a positive total")
-            groups[ptype] = (pos, mass)
+    try:
+        with f:
+            if "Header" not in f or "BoxSize" not in f["Header"].attrs:
+                raise ValueError(f"{path}: not a snapshot (no /Header with a BoxSize attribute)")
+            hdr = dict(f["Header"].attrs)
+            box = np.atleast_1d(np.asarray(hdr["BoxSize"], dtype=np.float64))
+            if box.size == 3 and not np.allclose(box, box[0], rtol=1e-12, atol=0.0):
+                raise ValueError(f"{path}: power spectra need a cubic box, BoxSize = {box.tolist()}")
+            if box.size not in (1, 3) or not (np.isfinite(box[0]) and box[0] > 0):
+                raise ValueError(f"{path}: invalid BoxSize {box.tolist()}")
+            mass_table = np.asarray(hdr.get("MassTable", np.zeros(6)), dtype=np.float64).ravel()
+            groups: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+            for ptype in range(6):
+                name = f"PartType{ptype}"
+                if name not in f or "Coordinates" not in f[name]:
+                    continue
+                pos = np.asarray(f[name]["Coordinates"][...], dtype=np.float64)
+                if pos.ndim != 2 or pos.shape[1] != 3:
+                    raise ValueError(f"{path}: {name}/Coordinates must have shape (N, 3), got {pos.shape}")
+                if pos.shape[0] == 0:
+                    continue
+                if "Masses" in f[name]:
+                    mass = np.asarray(f[name]["Masses"][...], dtype=np.float64).ravel()
+                    if mass.shape[0] != pos.shape[0]:
+                        raise ValueError(f"{path}: {name}/Masses has {mass.shape[0]} entries for "
+                                         f"{pos.shape[0]} particles")
+                elif ptype < mass_table.size and mass_table[ptype] > 0:
+                    mass = np.full(pos.shape[0], mass_table[ptype])
+                else:
+                    raise ValueError(f"{path}: {name} has no Masses dataset and no Header MassTable entry")
+                if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(mass))):
+                    raise ValueError(f"{path}: {name} has non-finite Coordinates or Masses")
+                if np.any(mass < 0) or not mass.sum() > 0:
+                    raise ValueError(f"{path}: {name} needs non-negative masses with a positive total")
+                groups[ptype] = (pos, mass)
+    except (OSError, KeyError) as exc:
+        raise ValueError(f"{path}: corrupt or truncated snapshot ({exc})") from None
     return float(box[0]), groups, hdr
+
+
+def _read_types(path: Path) -> tuple[float, dict[int, tuple[np.ndarray, np.ndarray]], dict]:
+    """:func:`_read_file` over all files of a snapshot.
+
+    A multi-file snapshot (``NumFilesPerSnapshot = n > 1``, files ``<stem>.0.hdf5 .. <stem>.<n-1>.hdf5``) is
+    read whole from any of its files or from its base name ``<stem>.hdf5``; the particle counts are checked
+    against ``NumPart_Total`` where the header has it.
+    """
+    if not path.exists():
+        stem = path.name.removesuffix(".hdf5")
+        first = path.with_name(f"{stem}.0.hdf5")
+        if first.exists():
+            path = first
+    box, groups, hdr = _read_file(path)
+    nfiles = int(np.asarray(hdr.get("NumFilesPerSnapshot", 1)).ravel()[0])
+    if nfiles <= 1:
+        return box, groups, hdr
+    m = _MULTI_FILE.match(path.name)
+    if m is None:
+        raise ValueError(f"{path}: NumFilesPerSnapshot = {nfiles} but the name is not <stem>.<i>.hdf5")
+    parts = {t: [g] for t, g in groups.items()}
+    for i in range(nfiles):
+        other = path.with_name(f"{m['stem']}.{i}.hdf5")
+        if other == path:
+            continue
+        box_i, groups_i, _ = _read_file(other)
+        if box_i != box:
+            raise ValueError(f"{other}: BoxSize {box_i} differs from {box} in {path}")
+        for t, g in groups_i.items():
+            parts.setdefault(t, []).append(g)
+    merged = {t: (np.concatenate([g[0] for g in gs]), np.concatenate([g[1] for g in gs]))
+              for t, gs in sorted(parts.items())}
+    if "NumPart_Total" in hdr:
+        total = np.asarray(hdr["NumPart_Total"], dtype=np.int64).ravel()
+        high = np.asarray(hdr.get("NumPart_Total_HighWord", np.zeros_like(total)), dtype=np.int64).ravel()
+        total = total + (high << 32)
+        for t in range(min(6, total.size)):
+            have = merged[t][0].shape[0] if t in merged else 0
+            if have != total[t]:
+                raise ValueError(f"{path}: the {nfiles} files hold {have} PartType{t} particles, the header "
+                                 f"says NumPart_Total = {total[t]}")
+    return box, merged, hdr
 
 
 def _auto_grid(n_particles: int) -> int:
@@ -106,7 +157,8 @@ def snapshot_power_spectra(
     ----------
     path
         HDF5 snapshot (GADGET-4 / SWIFT layout: ``/Header`` ``BoxSize``, ``/PartType<t>/Coordinates`` and
-        ``Masses``, or the Header ``MassTable``).
+        ``Masses``, or the Header ``MassTable``); for a multi-file snapshot any of its files
+        (``<stem>.<i>.hdf5``) or its base name ``<stem>.hdf5``: all files are read.
     n_grid
         Mesh cells per side; None: twice the particles per side of all matter (FFT-friendly, 16 .. 512).
     assignment
@@ -114,7 +166,8 @@ def snapshot_power_spectra(
     interlace
         Interlaced meshes (Sefusatti et al. 2016).
     species
-        Names among ``all``, ``dm``, ``gas``, ``stars`` (a sequence, or one comma-separated string).
+        Names among ``all``, ``dm``, ``gas``, ``stars`` (a sequence, or one comma-separated string); each must
+        be present.  None: ``all`` and whichever of ``dm``, ``gas``, ``stars`` the snapshot holds.
 
     Returns
     -------
@@ -130,6 +183,9 @@ def snapshot_power_spectra(
         size or assignment; the message names the file.
     """
     path = Path(path)
+    explicit = species is not None
+    if species is None:
+        species = list(SPECIES)
     if isinstance(species, str):
         species = [s.strip() for s in species.split(",") if s.strip()]
     species = list(dict.fromkeys(species))
@@ -147,6 +203,8 @@ def snapshot_power_spectra(
     present = {}
     for s in species:
         types = [t for t in SPECIES[s] if t in groups]
+        if not types and not explicit:
+            continue
         if not types:
             have = ", ".join(f"PartType{t}" for t in sorted(groups))
             raise ValueError(f"{path}: species {s} (PartType{SPECIES[s][0]}) is absent; the snapshot holds {have}")
@@ -230,8 +288,9 @@ def add_power_arguments(parser: argparse.ArgumentParser) -> None:
                         help="FFT mesh cells per side (default: twice the particles per side, at most 512)")
     parser.add_argument("--assignment", choices=["cic", "tsc"], default="cic", help="mass assignment (default cic)")
     parser.add_argument("--no-interlace", action="store_true", help="do not interlace the meshes")
-    parser.add_argument("--species", default="all,dm,gas",
-                        help="comma-separated species among all, dm, gas, stars (default all,dm,gas)")
+    parser.add_argument("--species", default=None,
+                        help="comma-separated species among all, dm, gas, stars, each of which must be present "
+                             "(default: all, and each of dm, gas, stars the snapshot holds)")
     parser.add_argument("--plot", default=None, metavar="PNG", help="write a figure of P(k) and the shot noise")
     parser.add_argument("--output", default=None, metavar="TXT", help="also write the table to this file")
 
