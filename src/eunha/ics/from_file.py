@@ -1,16 +1,43 @@
 """Initial conditions from HDF5 files in the eunha / GADGET layout (``/Header`` + ``/PartType*``).
 
-Read: ``Coordinates`` (required), ``Masses`` (or the Header ``MassTable`` entry), ``Velocities`` (default 0),
-``ParticleIDs`` (default 1..N, offset per type), and for gas ``InternalEnergy`` (specific, internal units) or
-``Entropy``.  An internal energy is turned into the entropic function after the first density estimate
-(A = (gamma - 1) u / rho**(gamma - 1)), as GADGET does.  Values are taken to be in the run's internal units.
+Files written by eunha and by other tools (MUSIC, monofonIC, N-GenIC style) are read, in one file or several
+(``ics.0.hdf5``, ``ics.1.hdf5`` ... with ``Header/NumFilesPerSnapshot``; give any of them or the base name
+``ics.hdf5``), and the particles of all files concatenated in file order.
 
-Every problem (missing file or dataset, mismatched lengths, NaN/inf, non-positive masses, particles outside
-a periodic box, duplicate IDs) raises ``ValueError`` with the file and dataset named.
+Read per particle type (0 gas, 1 dark matter, 4 stars): ``Coordinates`` (required), ``Masses`` (or the Header
+``MassTable`` entry), ``Velocities`` (default 0), ``ParticleIDs`` (default 1..N, offset per type), and for gas
+``InternalEnergy`` (specific, physical) or ``Entropy``.  An internal energy is turned into the entropic
+function after the first density estimate (A = (gamma - 1) u / rho_phys**(gamma - 1)), as GADGET does; it is
+handed on as ``ParticleSet.pending_internal_energy`` (physical, internal units).
+
+Units (``InitialConditions.units``): the cgs factors of the file's length, mass and velocity units, with the
+same h-scaling as the run's ``Units`` (e.g. kpc/h = 3.085678e21 for a run in Mpc/h = 3.085678e24).  With
+``f_L, f_M, f_V`` the ratios file unit / internal unit, values are multiplied by::
+
+    Coordinates, BoxSize  f_L          Masses, MassTable   f_M          Velocities   f_V (then below)
+    InternalEnergy        f_V^2        Entropy A = P / rho^gamma   f_L^(3 gamma - 3) f_M^(1 - gamma) f_V^2
+
+``null``: the file is in the run's internal units (factors 1).
+
+Velocities (``InitialConditions.gadget_velocities``; null = true in cosmological runs): the internal velocity
+of a cosmological run is the canonical momentum p = a^2 dx/dt = a v_pec (``eunha.cosmology``), a =
+``TimeIntegration.time_begin``.  GADGET files (MUSIC, monofonIC, N-GenIC, and eunha's own cosmological
+snapshots) store v_file = v_pec / sqrt(a), so p = a^(3/2) v_file; with ``gadget_velocities: false`` the file
+stores the peculiar velocity and p = a v_file.  Non-cosmological runs take the velocities as they are.
+
+Checks: a Header ``BoxSize`` (> 0) that differs from ``Run.box_size`` by more than 1e-6 (relative, after unit
+conversion) is refused in periodic runs; a Header ``Time`` / ``Redshift`` whose scale factor differs from
+``time_begin`` by more than 1e-3 (relative) is logged as a warning in cosmological runs; ``NumPart_Total``
+(with ``NumPart_Total_HighWord``) must match the particles found.  Every problem (missing file or dataset,
+mismatched lengths, NaN/inf, non-positive masses, particles outside a periodic box, duplicate IDs) raises
+``ValueError`` with the file and dataset named.  Positions that land within 1e-12 box lengths outside
+[0, L) only through the unit conversion's rounding are wrapped into the box.
 """
 
 from __future__ import annotations
 
+import logging
+import re
 from pathlib import Path
 
 import h5py
@@ -19,108 +46,263 @@ import numpy as np
 from ..config.schema import Parameters
 from ..particles import ParticleSet
 
-__all__ = ["read_initial_conditions"]
+__all__ = ["read_initial_conditions", "ic_files", "BOX_RTOL", "SCALE_FACTOR_RTOL"]
+
+log = logging.getLogger(__name__)
 
 _KINDS = {0: "gas", 1: "dm", 4: "stars"}
+_MULTI_RE = re.compile(r"^(?P<stem>.+)\.(?P<index>\d+)\.hdf5$")
+
+#: largest relative difference between the file's BoxSize and Run.box_size (rounding of unit conversions only)
+BOX_RTOL = 1e-6
+#: relative difference between the file's scale factor and time_begin above which a warning is logged
+SCALE_FACTOR_RTOL = 1e-3
+#: positions this far (in box lengths) outside [0, L) after a unit conversion are rounding, and wrapped
+_WRAP_TOL = 1e-12
+
+
+def ic_files(path: str | Path) -> list[Path]:
+    """The files of the IC ``path``: ``[path]``, or all files of a multi-file set given any of its files
+    (``ics.0.hdf5``) or its base name (``ics.hdf5`` / ``ics``).  Raises ValueError if none exists."""
+    p = Path(path)
+    if not p.exists():
+        name = p.name
+        stem = name[:-5] if name.endswith(".hdf5") else name
+        for cand in (p.with_name(f"{stem}.0.hdf5"), p.with_name(f"{name}.hdf5")):
+            if cand.exists():
+                return ic_files(cand)
+        raise ValueError(f"{path}: initial-condition file not found")
+    try:
+        with h5py.File(p, "r") as f:
+            nfiles = 1
+            if "Header" in f and "NumFilesPerSnapshot" in f["Header"].attrs:
+                nfiles = int(np.asarray(f["Header"].attrs["NumFilesPerSnapshot"]).ravel()[0])
+    except OSError:
+        raise ValueError(f"{path}: not a readable HDF5 file") from None
+    if nfiles <= 1:
+        return [p]
+    m = _MULTI_RE.match(p.name)
+    if m is None:
+        raise ValueError(f"{path}: Header NumFilesPerSnapshot = {nfiles} but the name is not <base>.<i>.hdf5")
+    files = [p.with_name(f"{m['stem']}.{i}.hdf5") for i in range(nfiles)]
+    for q in files:
+        if not q.exists():
+            raise ValueError(f"{q}: initial-condition file {files.index(q)} of {nfiles} not found")
+    return files
+
+
+def _header(f: h5py.File) -> dict:
+    if "Header" not in f:
+        return {}
+    return {k: v for k, v in f["Header"].attrs.items()}
+
+
+def _scalar(v) -> float:
+    return float(np.asarray(v, dtype=np.float64).ravel()[0])
 
 
 def read_initial_conditions(path: str, params: Parameters) -> dict[str, ParticleSet]:
-    path_obj = Path(path)
-    if not path_obj.exists():
-        raise ValueError(f"{path}: initial-condition file not found")
-    try:
-        f = h5py.File(path_obj, "r")
-    except OSError:
-        raise ValueError(f"{path}: not a readable HDF5 file") from None
+    """Read the IC file(s) ``path`` for the run ``params`` (module docstring: units, velocities, checks).
+
+    Returns ``{"gas": ParticleSet, "dm": ..., "stars": ...}`` with the types present, in internal units.
+    """
+    files = ic_files(path)
+    ic = params.InitialConditions
+    file_units = getattr(ic, "units", None)
+    run_units = params.Units
+    if file_units is not None:
+        f_l = file_units.length_in_cm / run_units.length_in_cm
+        f_m = file_units.mass_in_g / run_units.mass_in_g
+        f_v = file_units.velocity_in_cm_per_s / run_units.velocity_in_cm_per_s
+    else:
+        f_l = f_m = f_v = 1.0
+    gamma = params.Hydro.gamma
+    f_entropy = f_l ** (3.0 * gamma - 3.0) * f_m ** (1.0 - gamma) * f_v**2
+    cosmological = params.Cosmology.enabled
+    gadget_v = getattr(ic, "gadget_velocities", None)
+    if gadget_v is None:
+        gadget_v = cosmological
+    a_begin = params.TimeIntegration.time_begin
+    if cosmological:
+        v_factor = f_v * (a_begin**1.5 if gadget_v else a_begin)
+    else:
+        v_factor = f_v
     box = np.asarray(params.Run.box_vector())
     ndim = params.Run.dimension
+
+    pieces: dict[int, list[dict[str, np.ndarray]]] = {ptype: [] for ptype in _KINDS}
+    totals = None
+    for ifile, fpath in enumerate(files):
+        try:
+            f = h5py.File(fpath, "r")
+        except OSError:
+            raise ValueError(f"{fpath}: not a readable HDF5 file") from None
+        with f:
+            hdr = _header(f)
+            if ifile == 0:
+                _check_header(fpath, hdr, f_l, box, params)
+                if "NumPart_Total" in hdr:
+                    low = np.asarray(hdr["NumPart_Total"], dtype=np.int64)
+                    high = np.asarray(hdr.get("NumPart_Total_HighWord", np.zeros_like(low)), dtype=np.int64)
+                    totals = low + (high << 32)
+            mass_table = np.zeros(6)
+            if "MassTable" in hdr:
+                mt = np.asarray(hdr["MassTable"], dtype=np.float64).ravel()
+                mass_table[: min(6, mt.size)] = mt[:6]
+            for ptype in _KINDS:
+                gname = f"PartType{ptype}"
+                if gname not in f:
+                    continue
+                arrays = _read_group(f[gname], f"{fpath}: {gname}", ptype, mass_table[ptype], ndim)
+                if arrays is not None:
+                    pieces[ptype].append(arrays)
+
     out: dict[str, ParticleSet] = {}
     all_ids = []
-    with f:
-        mass_table = np.zeros(6)
-        if "Header" in f and "MassTable" in f["Header"].attrs:
-            mass_table = np.asarray(f["Header"].attrs["MassTable"], dtype=np.float64)
-        for ptype, kind in _KINDS.items():
-            gname = f"PartType{ptype}"
-            if gname not in f:
-                continue
-            g = f[gname]
-            where = f"{path}: {gname}"
-            if "Coordinates" not in g:
-                raise ValueError(f"{where}/Coordinates: dataset missing")
-            pos = np.asarray(g["Coordinates"][...], dtype=np.float64)
-            if pos.ndim == 1:
-                pos = pos[:, None]
-            if pos.ndim != 2 or pos.shape[1] < ndim or pos.shape[1] > 3:
-                raise ValueError(f"{where}/Coordinates: expected shape (N, 3), got {pos.shape}")
-            n = pos.shape[0]
-            if n == 0:
-                continue
-            full = np.zeros((n, 3))
-            full[:, : pos.shape[1]] = pos
-            pos = full
-            pos[:, ndim:] = 0.0
-
-            def get(name, shape_tail=(), default=None):
-                if name not in g:
-                    return default
-                arr = np.asarray(g[name][...], dtype=np.float64 if name != "ParticleIDs" else np.int64)
-                if arr.shape[0] != n:
-                    raise ValueError(
-                        f"{where}/{name}: has {arr.shape[0]} entries but Coordinates has {n}"
-                    )
-                return arr
-
-            vel = get("Velocities", default=np.zeros((n, 3)))
-            if vel.ndim == 1:
-                vel = vel[:, None]
-            v3 = np.zeros((n, 3))
-            v3[:, : vel.shape[1]] = vel
-            vel = v3
-            mass = get("Masses")
-            if mass is None:
-                if mass_table[ptype] > 0:
-                    mass = np.full(n, mass_table[ptype])
-                else:
-                    raise ValueError(f"{where}/Masses: dataset missing and MassTable[{ptype}] is 0")
-            ids = get("ParticleIDs")
-            if ids is None:
-                ids = np.arange(1, n + 1, dtype=np.int64) + sum(len(x) for x in all_ids)
-            for name, arr in (("Coordinates", pos), ("Velocities", vel), ("Masses", mass)):
-                if not np.all(np.isfinite(arr)):
-                    bad = int(np.flatnonzero(~np.isfinite(arr.reshape(n, -1)).all(axis=1))[0])
-                    raise ValueError(f"{where}/{name}: NaN or inf for particle ID {ids[bad]}")
-            if np.any(mass <= 0):
-                bad = int(np.flatnonzero(mass <= 0)[0])
-                raise ValueError(f"{where}/Masses: non-positive mass {mass[bad]} for particle ID {ids[bad]}")
-            if params.Run.periodic:
-                outside = np.any((pos[:, :ndim] < 0) | (pos[:, :ndim] >= box[:ndim]), axis=1)
-                if np.any(outside):
-                    bad = int(np.flatnonzero(outside)[0])
-                    raise ValueError(
-                        f"{where}/Coordinates: particle ID {ids[bad]} at {pos[bad, :ndim].tolist()} lies "
-                        f"outside the periodic box [0, {box[:ndim].tolist()})"
-                    )
-            ps = ParticleSet.from_arrays(kind, pos=pos, vel=vel, mass=mass, ids=ids)
-            if kind == "gas":
-                u = get("InternalEnergy")
-                entropy = get("Entropy")
-                if u is None and entropy is None:
-                    raise ValueError(f"{where}: needs InternalEnergy or Entropy for gas")
-                src, arr = ("InternalEnergy", u) if u is not None else ("Entropy", entropy)
-                if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-                    bad = int(np.flatnonzero(~np.isfinite(arr) | (arr < 0))[0])
-                    raise ValueError(f"{where}/{src}: invalid value {arr[bad]} for particle ID {ids[bad]}")
-                if u is not None:
-                    ps.pending_internal_energy = u
-                else:
-                    ps.set("entropy", entropy)
-            out[kind] = ps
-            all_ids.append(ids)
+    n_before = 0
+    where0 = str(files[0]) if len(files) == 1 else f"{files[0]} (+{len(files) - 1} files)"
+    for ptype, kind in _KINDS.items():
+        plist = pieces[ptype]
+        n = sum(len(p["Coordinates"]) for p in plist)
+        if totals is not None and ptype < len(totals) and totals[ptype] != n and (n > 0 or totals[ptype] > 0):
+            raise ValueError(f"{where0}: Header NumPart_Total[{ptype}] = {totals[ptype]} but the file"
+                             f"{'s hold' if len(files) > 1 else ' holds'} {n} PartType{ptype} particles")
+        if n == 0:
+            continue
+        where = f"{where0}: PartType{ptype}"
+        for name in ("Velocities", "ParticleIDs", "InternalEnergy", "Entropy"):
+            have = [name in p for p in plist]
+            if any(have) and not all(have):
+                raise ValueError(f"{where}/{name}: present in some files of the set but not in others")
+        cat = {k: np.concatenate([p[k] for p in plist]) for k in plist[0]}
+        pos = cat["Coordinates"] * f_l if f_l != 1.0 else cat["Coordinates"]
+        vel = cat["Velocities"] * v_factor if "Velocities" in cat else np.zeros((n, 3))
+        mass = cat["Masses"] * f_m if f_m != 1.0 else cat["Masses"]
+        ids = cat.get("ParticleIDs")
+        if ids is None:
+            ids = np.arange(1, n + 1, dtype=np.int64) + n_before
+        pos[:, ndim:] = 0.0
+        vel[:, ndim:] = 0.0
+        for name, arr in (("Coordinates", pos), ("Velocities", vel), ("Masses", mass)):
+            if not np.all(np.isfinite(arr)):
+                bad = int(np.flatnonzero(~np.isfinite(arr.reshape(n, -1)).all(axis=1))[0])
+                raise ValueError(f"{where}/{name}: NaN or inf for particle ID {ids[bad]}")
+        if np.any(mass <= 0):
+            bad = int(np.flatnonzero(mass <= 0)[0])
+            raise ValueError(f"{where}/Masses: non-positive mass {mass[bad]} for particle ID {ids[bad]}")
+        if params.Run.periodic:
+            if f_l != 1.0:
+                _wrap_rounding(pos, box, ndim)
+            outside = np.any((pos[:, :ndim] < 0) | (pos[:, :ndim] >= box[:ndim]), axis=1)
+            if np.any(outside):
+                bad = int(np.flatnonzero(outside)[0])
+                raise ValueError(
+                    f"{where}/Coordinates: particle ID {ids[bad]} at {pos[bad, :ndim].tolist()} lies "
+                    f"outside the periodic box [0, {box[:ndim].tolist()})"
+                )
+        ps = ParticleSet.from_arrays(kind, pos=pos, vel=vel, mass=mass, ids=ids)
+        if kind == "gas":
+            u = cat.get("InternalEnergy")
+            entropy = cat.get("Entropy")
+            if u is None and entropy is None:
+                raise ValueError(f"{where}: needs InternalEnergy or Entropy for gas")
+            src, arr = ("InternalEnergy", u) if u is not None else ("Entropy", entropy)
+            if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+                bad = int(np.flatnonzero(~np.isfinite(arr) | (arr < 0))[0])
+                raise ValueError(f"{where}/{src}: invalid value {arr[bad]} for particle ID {ids[bad]}")
+            if u is not None:
+                ps.pending_internal_energy = u * f_v**2 if f_v != 1.0 else u
+            else:
+                ps.set("entropy", entropy * f_entropy if f_entropy != 1.0 else entropy)
+        out[kind] = ps
+        all_ids.append(ids)
+        n_before += n
     if not out:
-        raise ValueError(f"{path}: contains no particles (no non-empty /PartType0, 1 or 4 group)")
+        raise ValueError(f"{where0}: contains no particles (no non-empty /PartType0, 1 or 4 group)")
     ids = np.concatenate(all_ids)
     uniq, counts = np.unique(ids, return_counts=True)
     if np.any(counts > 1):
-        raise ValueError(f"{path}: duplicate ParticleIDs, e.g. {int(uniq[counts > 1][0])}")
+        raise ValueError(f"{where0}: duplicate ParticleIDs, e.g. {int(uniq[counts > 1][0])}")
+    log.info("read initial conditions from %s: %s (units x%.6g length, x%.6g mass, velocity factor %.6g)",
+             where0, {k: v.n for k, v in out.items()}, f_l, f_m, v_factor)
     return out
+
+
+def _check_header(fpath: Path, hdr: dict, f_l: float, box: np.ndarray, params: Parameters) -> None:
+    if params.Run.periodic and "BoxSize" in hdr:
+        raw = np.asarray(hdr["BoxSize"], dtype=np.float64).ravel()
+        if raw.size and np.all(raw > 0):
+            file_box = (np.full(3, raw[0]) if raw.size == 1 else raw[:3]) * f_l
+            ndim = params.Run.dimension
+            rel = np.abs(file_box[:ndim] - box[:ndim]) / box[:ndim]
+            if np.any(rel > BOX_RTOL):
+                raise ValueError(
+                    f"{fpath}: Header BoxSize {raw.tolist()} (= {file_box[:ndim].tolist()} in internal units) "
+                    f"differs from Run.box_size {box[:ndim].tolist()}"
+                )
+    if params.Cosmology.enabled:
+        a = params.TimeIntegration.time_begin
+        for key, a_file in (("Time", _scalar(hdr["Time"]) if "Time" in hdr else None),
+                            ("Redshift", 1.0 / (1.0 + _scalar(hdr["Redshift"])) if "Redshift" in hdr else None)):
+            if a_file is not None and abs(a_file - a) > SCALE_FACTOR_RTOL * a:
+                log.warning("%s: Header %s gives the scale factor %.6g, but TimeIntegration.time_begin is %.6g; "
+                            "the run starts at time_begin", fpath, key, a_file, a)
+
+
+def _read_group(g: h5py.Group, where: str, ptype: int, table_mass: float, ndim: int) -> dict | None:
+    """The raw (file-unit) arrays of one particle group of one file; None if it holds no particles."""
+    if "Coordinates" not in g:
+        raise ValueError(f"{where}/Coordinates: dataset missing")
+    pos = np.asarray(g["Coordinates"][...], dtype=np.float64)
+    if pos.ndim == 1:
+        pos = pos[:, None]
+    if pos.ndim != 2 or pos.shape[1] < ndim or pos.shape[1] > 3:
+        raise ValueError(f"{where}/Coordinates: expected shape (N, 3), got {pos.shape}")
+    n = pos.shape[0]
+    if n == 0:
+        return None
+    full = np.zeros((n, 3))
+    full[:, : pos.shape[1]] = pos
+    out = {"Coordinates": full}
+
+    def get(name):
+        if name not in g:
+            return None
+        arr = np.asarray(g[name][...], dtype=np.float64 if name != "ParticleIDs" else np.int64)
+        if arr.shape[0] != n:
+            raise ValueError(f"{where}/{name}: has {arr.shape[0]} entries but Coordinates has {n}")
+        return arr
+
+    vel = get("Velocities")
+    if vel is not None:
+        if vel.ndim == 1:
+            vel = vel[:, None]
+        v3 = np.zeros((n, 3))
+        v3[:, : vel.shape[1]] = vel
+        out["Velocities"] = v3
+    mass = get("Masses")
+    if mass is None:
+        if table_mass > 0:
+            mass = np.full(n, table_mass)
+        else:
+            raise ValueError(f"{where}/Masses: dataset missing and MassTable[{ptype}] is 0")
+    out["Masses"] = mass
+    for name in ("ParticleIDs", "InternalEnergy", "Entropy"):
+        if ptype != 0 and name in ("InternalEnergy", "Entropy"):
+            continue
+        arr = get(name)
+        if arr is not None:
+            out[name] = arr
+    return out
+
+
+def _wrap_rounding(pos: np.ndarray, box: np.ndarray, ndim: int) -> None:
+    """Wrap coordinates that a unit conversion's rounding pushed just outside [0, L)."""
+    for d in range(ndim):
+        x = pos[:, d]
+        tol = _WRAP_TOL * box[d]
+        hi = (x >= box[d]) & (x < box[d] + tol)
+        lo = (x < 0) & (x >= -tol)
+        x[hi] -= box[d]
+        x[lo] += box[d]
+        x[lo & (x >= box[d])] = 0.0

@@ -2,6 +2,12 @@
 
 Kept apart from the simulation loop so that the snapshot contents (and the metadata the community's readers
 need) are defined in one place.
+
+Cosmological runs (GADGET's conventions, which yt and pynbody assume): ``Coordinates``, ``SmoothingLength`` and
+``Density`` are comoving (a-scale exponents 1, 1, -3); ``InternalEnergy`` and ``Pressure`` are physical (computed
+with the physical density rho / a^3; a-scale exponent 0), ``Entropy`` A = P / rho^gamma is the same in both;
+``Velocities`` are passed already in GADGET's convention v_peculiar / sqrt(a) and
+:func:`eunha.io.snapshot.write_snapshot` labels them (a-scale exponent 1/2).
 """
 
 from __future__ import annotations
@@ -23,10 +29,17 @@ HYDROGEN_MASS_FRACTION = 0.76
 ELECTRON_ABUNDANCE_IONISED = 1.0 + (1.0 - HYDROGEN_MASS_FRACTION) / (2.0 * HYDROGEN_MASS_FRACTION)
 
 
-def gas_datasets(gas: ParticleSet, pos, vel, entropy, rho, h, gamma: float) -> dict[str, SnapshotDataset]:
-    """Gas datasets from the state at the snapshot time (arrays given explicitly: they may be predicted)."""
-    pressure = entropy * rho**gamma
-    u = entropy * rho ** (gamma - 1.0) / (gamma - 1.0)
+def gas_datasets(gas: ParticleSet, pos, vel, entropy, rho, h, gamma: float,
+                 scale_factor: float = 1.0) -> dict[str, SnapshotDataset]:
+    """Gas datasets from the state at the snapshot time (arrays given explicitly: they may be predicted).
+
+    ``rho`` is the (comoving) SPH density, ``entropy`` the entropic function A, ``scale_factor`` the scale
+    factor a of a cosmological snapshot (1 otherwise).  Written: u = A (rho / a^3)^(gamma-1) / (gamma-1) and
+    P = A (rho / a^3)^gamma, both physical.
+    """
+    rho_phys = rho / scale_factor**3 if scale_factor != 1.0 else rho
+    pressure = entropy * rho_phys**gamma
+    u = entropy * rho_phys ** (gamma - 1.0) / (gamma - 1.0)
     return {
         "Coordinates": SnapshotDataset(pos, _L, 1.0, "Co-moving positions of the particles"),
         "Velocities": SnapshotDataset(vel, _V, 0.0, "Velocities of the particles at the snapshot time"),
@@ -39,9 +52,12 @@ def gas_datasets(gas: ParticleSet, pos, vel, entropy, rho, h, gamma: float) -> d
         ),
         "Density": SnapshotDataset(rho, _RHO, -3.0, "SPH density at the snapshot time"),
         "InternalEnergy": SnapshotDataset(
-            u, (2, 0, -2, 0), -3.0 * (gamma - 1.0), "Specific internal energy u = A rho^(gamma-1)/(gamma-1)"
+            u, (2, 0, -2, 0), 0.0,
+            "Specific internal energy u = A rho_phys^(gamma-1)/(gamma-1), physical (rho_phys = Density / a^3)"
         ),
-        "Pressure": SnapshotDataset(pressure, (-1, 1, -2, 0), -3.0 * gamma, "Pressure P = A rho^gamma"),
+        "Pressure": SnapshotDataset(
+            pressure, (-1, 1, -2, 0), 0.0, "Pressure P = A rho_phys^gamma, physical (rho_phys = Density / a^3)"
+        ),
         "Entropy": SnapshotDataset(
             np.asarray(entropy), (3 * gamma - 1, 1 - gamma, -2, 0), 0.0, "Entropic function A = P / rho^gamma"
         ),
