@@ -263,7 +263,8 @@ def _plot(path: str, spectra: dict[str, dict], source: str) -> None:
     for s, r in spectra.items():
         c = colours.get(s, None)
         ok = r["P"] > 0
-        ax.loglog(r["k"][ok], r["P"][ok], "-", color=c, label=f"{s} (N={r['n_particles']})")
+        wide = {"lw": 3.0, "alpha": 0.45} if s == "all" else {"lw": 1.3}  # "all" stays visible under one species
+        ax.loglog(r["k"][ok], r["P"][ok], "-", color=c, label=f"{s} (N={r['n_particles']})", **wide)
         ax.axhline(r["shot_noise"], color=c, ls=":", lw=0.9)
     ax.plot([], [], "k:", lw=0.9, label="shot noise (dotted)")
     ax.set_xlabel(r"$k$ [rad / length unit]  (h/Mpc for Mpc/h)")
