@@ -50,11 +50,24 @@ def temporary_name(path: Path) -> Path:
     return path.with_name(f".{path.name}.tmp-{os.getpid()}")
 
 
+_HDF5_ERRNO_RE = re.compile(r"errno = (\d+), error message = '([^']*)'")
+
+
 def _one_line(exc: BaseException) -> str:
-    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-    if isinstance(exc, OSError) and exc.errno and exc.strerror and f"Errno {exc.errno}" not in text:
-        text = f"{text} [Errno {exc.errno}]"
-    return " ".join(str(text).split())
+    """A one-line description of an I/O error: the OS error first (``No space left on device [Errno 28]``),
+    then HDF5's context in brackets where h5py gives one."""
+    errno_ = exc.errno if isinstance(exc, OSError) else None
+    text = (exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)) or type(exc).__name__
+    m = _HDF5_ERRNO_RE.search(text)
+    if not errno_ and m:
+        errno_ = int(m[1])
+    if errno_:
+        msg = f"{os.strerror(errno_)} [Errno {errno_}]"
+        head = text.split("(")[0].strip()
+        if head and head != os.strerror(errno_):
+            msg += f" ({' '.join(head.split())})"
+        return msg
+    return " ".join(text.split())
 
 
 def fsync_directory(directory: Path) -> None:
@@ -83,7 +96,7 @@ def _fsync_file(path: Path) -> None:
 def _unlink_quietly(path: Path) -> None:
     try:
         path.unlink()
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         pass
     except OSError as exc:
         log.warning("could not remove temporary file %s: %s", path, _one_line(exc))
@@ -98,17 +111,33 @@ def write_h5_temporary(
     """
     path = Path(path)
     tmp = temporary_name(path)
-    try:
-        with h5py.File(tmp, "w") as f:
-            writer(f)
-            f.flush()
-        _fsync_file(tmp)
-    except OSError as exc:
+
+    def fail(exc: BaseException) -> Exception:
         _unlink_quietly(tmp)
-        raise error(f"{path}: cannot write {what}: {_one_line(exc)}") from None
-    except BaseException:
+        return error(f"{path}: cannot write {what}: {_one_line(exc)}")
+
+    try:
+        f = h5py.File(tmp, "w")
+    except OSError as exc:
+        raise fail(exc) from None
+    try:
+        writer(f)
+        f.flush()
+    except BaseException as exc:
+        # h5py reports a failed write a second time when the file is closed (RuntimeError): keep the first
+        try:
+            f.close()
+        except Exception:
+            pass
+        if isinstance(exc, OSError):
+            raise fail(exc) from None
         _unlink_quietly(tmp)
         raise
+    try:
+        f.close()  # writes the remaining metadata: may fail (ENOSPC, EFBIG) as OSError or RuntimeError
+        _fsync_file(tmp)
+    except (OSError, RuntimeError) as exc:
+        raise fail(exc) from None
     return tmp
 
 

@@ -45,7 +45,7 @@ import h5py
 import numpy as np
 
 from ..particles import REGISTRY, ParticleSet
-from .atomic import OutputError, atomic_h5_write, remove_stale_temporaries
+from .atomic import OutputError, _one_line, atomic_h5_write, remove_stale_temporaries
 
 __all__ = [
     "RestartError",
@@ -239,7 +239,7 @@ def write_restart(
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise RestartError(f"{path}: cannot create the restart directory: {exc.strerror or exc}") from None
+        raise RestartError(f"{directory}: cannot create the restart directory: {_one_line(exc)}") from None
     remove_stale_temporaries(directory, r"restart_\d{8,}\.hdf5")
 
     arrays: list[np.ndarray] = []
