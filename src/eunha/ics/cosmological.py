@@ -28,9 +28,10 @@ Recipe
    evaluated there exactly) for dark matter, and for gas the same lattice offset by half a cell in every
    direction, ``q = (j + 1/2) L / N`` (standard practice: no two particles coincide; the field is
    evaluated there exactly by a Fourier phase shift).  ``glass``: ``N^3`` positions from the glass file,
-   tiled (:func:`eunha.ics.glass.glass_positions`), the gas copy shifted by ``(L / 2N)(1, 1, 1)``; the mesh
-   displacement fields are CIC-deconvolved and interpolated trilinearly to the glass positions (Jenkins
-   2010; see :mod:`eunha.ics.lpt`).
+   tiled (:func:`eunha.ics.glass.glass_positions`), the gas copy shifted by ``(L / 2N)(1, 1, 1)``; the
+   displacement fields are computed on a ``(2N)^3`` mesh (the ``N^3`` modes zero-padded) and interpolated
+   to the glass positions with a cubic B-spline, deconvolved (Jenkins 2010; :mod:`eunha.ics.lpt`: 0.1 %
+   rms displacement error in the tests).
 5. **Masses**: ``rho_crit = 3 H0^2 / (8 pi G)`` in internal units; dark matter ``(Omega_m - Omega_b)
    rho_crit L^3 / N_dm`` with gas, ``Omega_m rho_crit L^3 / N_dm`` without; gas ``Omega_b rho_crit L^3 /
    N_gas``.
@@ -87,6 +88,7 @@ from .linear_power import (
 
 __all__ = [
     "VELOCITY_CONVENTION",
+    "VELOCITY_CONVENTION_GADGET",
     "add_ics_arguments",
     "critical_density_internal",
     "gas_entropy",
@@ -103,8 +105,10 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
-#: Header attribute ``VelocityConvention`` of the IC files written here.
+#: Header attribute ``VelocityConvention`` of the IC files written here (default).
 VELOCITY_CONVENTION = "eunha canonical momentum p = a^2 dx/dt"
+#: ... and of files written with ``gadget_velocities=True``.
+VELOCITY_CONVENTION_GADGET = "GADGET v_peculiar / sqrt(a) = p / a^(3/2)"
 #: CAMB is asked for k up to this multiple of the largest mesh |k| (sqrt(3) k_Nyquist).
 _KMAX_SAFETY = 1.25
 
@@ -316,8 +320,8 @@ def _fixed_string(text: str):
     return np.bytes_(text.encode("ascii"))
 
 
-def write_initial_conditions(params: Parameters, path, parts: dict[str, ParticleSet] | None = None
-                             ) -> dict[str, ParticleSet]:
+def write_initial_conditions(params: Parameters, path, parts: dict[str, ParticleSet] | None = None,
+                             gadget_velocities: bool = False) -> dict[str, ParticleSet]:
     """Write GADGET-style HDF5 initial conditions (readable by :mod:`eunha.ics.from_file`).
 
     ``/Header``: ``BoxSize``, ``Time`` (= a), ``Redshift``, ``NumPart_ThisFile``, ``NumPart_Total``,
@@ -325,10 +329,15 @@ def write_initial_conditions(params: Parameters, path, parts: dict[str, Particle
     ``Omega0``, ``OmegaLambda``, ``OmegaBaryon``, ``HubbleParam``, ``Flag_DoublePrecision`` (1),
     ``VelocityConvention`` (:data:`VELOCITY_CONVENTION`), ``UnitLength_in_cm``, ``UnitMass_in_g``,
     ``UnitVelocity_in_cm_per_s``, ``Seed``.  ``/PartType0`` (gas) and ``/PartType1`` (dark matter):
-    ``Coordinates``, ``Velocities`` (the run's internal ``p = a^2 dx/dt``, *not* GADGET's
-    ``v / sqrt(a)``), ``Masses``, ``ParticleIDs`` and for gas ``Entropy`` (no ``InternalEnergy``: the reader
-    would prefer it and turn a uniform ``u`` into a non-adiabatic entropy).  All in internal units, float64.
-    Written atomically.  Builds the ICs with :func:`make_cosmological` unless ``parts`` is given; returns them.
+    ``Coordinates``, ``Velocities``, ``Masses``, ``ParticleIDs`` and for gas ``Entropy`` (no
+    ``InternalEnergy``: the reader would prefer it and turn a uniform ``u`` into a non-adiabatic entropy).
+    All in internal units, float64.  Written atomically.  Builds the ICs with :func:`make_cosmological`
+    unless ``parts`` is given; returns them.
+
+    Velocities: by default the run's internal canonical momentum ``p = a^2 dx/dt`` (``VelocityConvention``
+    = :data:`VELOCITY_CONVENTION`); with ``gadget_velocities=True`` GADGET's ``v_pec / sqrt(a) = p /
+    a^(3/2)`` (:data:`VELOCITY_CONVENTION_GADGET`), the convention :mod:`eunha.ics.from_file` assumes for
+    cosmological runs unless ``InitialConditions.gadget_velocities: false``.
     """
     from ..io.snapshot import atomic_h5_write
 
@@ -336,6 +345,7 @@ def write_initial_conditions(params: Parameters, path, parts: dict[str, Particle
         parts = make_cosmological(params)
     cp = params.Cosmology
     a = float(params.TimeIntegration.time_begin)
+    v_scale = a**-1.5 if gadget_velocities else 1.0
     npart = np.zeros(6, dtype=np.int64)
     mass_table = np.zeros(6, dtype=np.float64)
     types = {"gas": 0, "dm": 1}
@@ -361,7 +371,8 @@ def write_initial_conditions(params: Parameters, path, parts: dict[str, Particle
         hdr.attrs["OmegaBaryon"] = float(cp.Omega_b)
         hdr.attrs["HubbleParam"] = float(cp.h)
         hdr.attrs["Flag_DoublePrecision"] = np.int32(1)
-        hdr.attrs["VelocityConvention"] = _fixed_string(VELOCITY_CONVENTION)
+        hdr.attrs["VelocityConvention"] = _fixed_string(
+            VELOCITY_CONVENTION_GADGET if gadget_velocities else VELOCITY_CONVENTION)
         hdr.attrs["UnitLength_in_cm"] = float(params.Units.length_in_cm)
         hdr.attrs["UnitMass_in_g"] = float(params.Units.mass_in_g)
         hdr.attrs["UnitVelocity_in_cm_per_s"] = float(params.Units.velocity_in_cm_per_s)
@@ -373,7 +384,8 @@ def write_initial_conditions(params: Parameters, path, parts: dict[str, Particle
                 continue
             g = f.create_group(f"PartType{types[kind]}")
             g.create_dataset("Coordinates", data=np.asarray(ps.pos, dtype=np.float64))
-            g.create_dataset("Velocities", data=np.asarray(ps.vel, dtype=np.float64))
+            vel = np.asarray(ps.vel, dtype=np.float64)
+            g.create_dataset("Velocities", data=vel * v_scale if gadget_velocities else vel)
             g.create_dataset("Masses", data=np.asarray(ps.mass, dtype=np.float64))
             g.create_dataset("ParticleIDs", data=np.asarray(ps.ids, dtype=np.int64))
             if kind == "gas":
@@ -433,7 +445,7 @@ def _has_dest(parser: argparse.ArgumentParser, dest: str) -> bool:
 
 
 def add_ics_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``eunha ics PARAMS.yml [-o OUTPUT.hdf5] [--plot PNG] [-P Section:key=value] [--debug]``.
+    """Arguments of ``eunha ics PARAMS.yml [-o OUTPUT.hdf5] [--plot PNG] [--gadget-velocities] [-P ...] [--debug]``.
 
     ``params``, ``-P`` and ``--debug`` are added only if the parser does not have them already (so the
     caller's common arguments may be added before).
@@ -447,6 +459,8 @@ def add_ics_arguments(parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--debug", action="store_true", help="show Python tracebacks")
     parser.add_argument("-o", "--output", default=None,
                         help="IC file to write (default: <parameter file stem>_ics.hdf5 next to it)")
+    parser.add_argument("--gadget-velocities", action="store_true",
+                        help="store GADGET's v_peculiar / sqrt(a) instead of the canonical momentum p = a^2 dx/dt")
     parser.add_argument("--plot", default=None, metavar="PNG",
                         help="also draw the measured P(k) of each species against the input spectrum")
 
@@ -503,7 +517,7 @@ def ics_command(args: argparse.Namespace) -> int:
     out = args.output or str(Path(args.params).with_name(Path(args.params).stem + "_ics.hdf5"))
     try:
         parts = make_cosmological(params)
-        write_initial_conditions(params, out, parts)
+        write_initial_conditions(params, out, parts, bool(getattr(args, "gadget_velocities", False)))
         measured = measure_power(params, parts)
     except (ValueError, OSError, SnapshotError) as exc:
         return fail(f"{args.params}: {exc}")

@@ -37,7 +37,8 @@ with ``delta_L`` the linear density contrast for ``D1 = 1`` (``D1`` normalised t
 space ``psi1_k = i k delta_k / k^2`` (so ``-div psi1 = delta_L``: the Zel'dovich density) and
 ``psi2_k = -i k mu2_k / k^2``.  ``phi1_ij = irfftn(k_i k_j delta_k / k^2)`` are evaluated on the mesh and
 ``mu2`` formed in real space (products of mesh values; the modes they alias from above ``k_Ny`` are not
-removed, the usual practice of 2LPT codes).  To second order the Eulerian density of the displaced
+removed, the usual practice of 2LPT codes), and the Nyquist planes of ``mu2_k`` are zeroed like those of
+``delta_k``.  To second order the Eulerian density of the displaced
 particles is ``delta = D1 delta_L + D1^2 [F2 kernel]``: for two perpendicular waves the mode
 ``k1 + k2`` has ``F2 = (1 - D2 / D1^2) / 2`` (5/7 in Einstein-de Sitter, 1/2 for the Zel'dovich
 approximation), which the tests check.
@@ -48,11 +49,16 @@ Evaluation at the particles (:func:`lpt_particles`)
   dark matter) or 1/2 (cell centres; the gas of a two-species run, offset by half a cell in every direction
   so that no two particles coincide).  The fields are evaluated there exactly, the shift being a phase
   factor ``exp(i k.s Delta)`` of the (band-limited) Fourier series.
-* arbitrary positions (a glass, Jenkins 2010): trilinear (cloud-in-cell) interpolation of the mesh fields
-  to the particle positions.  Its mean response to a mode ``k`` at random positions is the CIC window
-  ``W(k) = prod_d sinc^2(k_d Delta / 2)``; the fields are divided by ``W(k)`` before interpolating, so
-  the interpolated displacement is unbiased on average, with an aliasing scatter of relative size
-  ``~ (k Delta)^2`` (Jenkins 2010 discusses the same trade-off).
+* arbitrary positions (a glass, Jenkins 2010): the fields are computed on a mesh refined by
+  ``mesh_factor`` (default 2: the modes of the ``n^3`` field zero-padded, so the fine-mesh values are the
+  exact Fourier series; ``mu2`` is formed on the fine mesh, with less aliasing) and interpolated to the
+  particles with a tensor cubic B-spline (``interpolation="spline"``, 64 mesh points per particle) or
+  trilinearly (``"linear"``, 8 points).  Before interpolating, the fields are divided by the Fourier
+  transform of the interpolation kernel, ``prod_d sinc^4(k_d h / 2)`` (spline) or ``sinc^2`` (linear),
+  ``h`` the fine spacing, so that the mean response to every mode is one.  Measured rms error of the
+  displacement against the exact Fourier series at jittered-lattice positions (12^3 particles, fixed
+  amplitudes, ``P ~ k^-2``): spline 0.1 % with ``mesh_factor`` 2 (4.9 % with 1), linear 2 % (11 % with 1).
+  Memory: a few ``(mesh_factor n)^3`` arrays.
 """
 
 from __future__ import annotations
@@ -66,12 +72,14 @@ import scipy.fft
 from numba import njit, prange
 
 __all__ = [
-    "cic_window_k",
     "displacement_potentials",
+    "interpolation_window_k",
     "lattice_positions",
     "linear_density_k",
     "lpt_fields",
     "lpt_particles",
+    "refine_k",
+    "spline_interpolate",
     "trilinear_interpolate",
     "wrap_into_box",
     "wave_vectors",
@@ -109,6 +117,47 @@ def _trilinear_kernel(field, pos, inv_delta, out):
         c0 = c00 * (1.0 - ty) + c01 * ty
         c1 = c10 * (1.0 - ty) + c11 * ty
         out[p] = c0 * (1.0 - tx) + c1 * tx
+
+
+@njit(cache=True)
+def _bspline3_weights(t):
+    """Cubic B-spline weights of the nodes ``i0 - 1 .. i0 + 2`` at fractional offset ``t`` in [0, 1)."""
+    t2 = t * t
+    t3 = t2 * t
+    s = 1.0 - t
+    return (s * s * s / 6.0, (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0, (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0,
+            t3 / 6.0)
+
+
+@njit(cache=True, parallel=True)
+def _bspline3_kernel(coef, pos, inv_delta, out):
+    """``out[p] = sum_j coef[j] beta3(u_p - j)`` (tensor cubic B-spline, periodic; node ``j`` at ``j Delta``)."""
+    n = coef.shape[0]
+    for p in prange(pos.shape[0]):
+        ux = pos[p, 0] * inv_delta
+        uy = pos[p, 1] * inv_delta
+        uz = pos[p, 2] * inv_delta
+        fx = math.floor(ux)
+        fy = math.floor(uy)
+        fz = math.floor(uz)
+        wx = _bspline3_weights(ux - fx)
+        wy = _bspline3_weights(uy - fy)
+        wz = _bspline3_weights(uz - fz)
+        ix = int(fx) - 1
+        iy = int(fy) - 1
+        iz = int(fz) - 1
+        acc = 0.0
+        for a in range(4):
+            i = (ix + a) % n
+            sy = 0.0
+            for b in range(4):
+                j = (iy + b) % n
+                sz = 0.0
+                for c in range(4):
+                    sz += wz[c] * coef[i, j, (iz + c) % n]
+                sy += wy[b] * sz
+            acc += wx[a] * sy
+        out[p] = acc
 
 
 @njit(cache=True, parallel=True)
@@ -224,12 +273,59 @@ def linear_density_k(
     return out
 
 
-def cic_window_k(n: int) -> np.ndarray:
-    """CIC (trilinear) window ``prod_d sinc^2(pi m_d / n)`` on the rfftn layout."""
+def spline_interpolate(coef: np.ndarray, pos: np.ndarray, box: float) -> np.ndarray:
+    """Evaluate the periodic tensor cubic B-spline with coefficients ``coef`` (n, n, n) at ``pos``.
+
+    With ``coef`` the mesh values of a field divided (in Fourier space) by :func:`interpolation_window_k`
+    ``(n, "spline")`` the result has unit mean response to every mode; 64 mesh points per position.
+    Bitwise independent of the number of numba threads.
+    """
+    coef = np.ascontiguousarray(coef, dtype=np.float64)
+    n = coef.shape[0]
+    if coef.shape != (n, n, n):
+        raise ValueError(f"coef must be (n, n, n), got {coef.shape}")
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    if pos.ndim != 2 or pos.shape[1] != 3:
+        raise ValueError(f"positions must be (N, 3), got {pos.shape}")
+    out = np.empty(pos.shape[0])
+    _bspline3_kernel(coef, pos, n / float(box), out)
+    return out
+
+
+def interpolation_window_k(n: int, interpolation: str) -> np.ndarray:
+    """Fourier transform of the interpolation kernel on the rfftn layout of an ``n^3`` mesh.
+
+    ``prod_d sinc^p(pi m_d / n)`` with ``p = 2`` for ``"linear"`` (trilinear: the hat function) and ``p = 4``
+    for ``"spline"`` (cubic B-spline).  A field divided by it and then interpolated has unit mean response to
+    every mode.
+    """
+    p = {"linear": 2, "spline": 4}.get(interpolation)
+    if p is None:
+        raise ValueError(f"interpolation must be 'linear' or 'spline', got {interpolation!r}")
     m = np.fft.fftfreq(n, d=1.0 / n)
     mz = np.arange(n // 2 + 1, dtype=np.float64)
-    s = np.sinc(m / n) ** 2
-    return s[:, None, None] * s[None, :, None] * (np.sinc(mz / n) ** 2)[None, None, :]
+    s = np.sinc(m / n) ** p
+    return s[:, None, None] * s[None, :, None] * (np.sinc(mz / n) ** p)[None, None, :]
+
+
+def refine_k(field_k: np.ndarray, factor: int) -> np.ndarray:
+    """The DFT of the same band-limited field on a ``(factor n)^3`` mesh (zero padding).
+
+    ``irfftn`` of the result at the fine nodes equals the Fourier series of ``field_k`` there (exactly:
+    the Nyquist planes of ``field_k`` must be empty, as they are for the fields of this module).  The
+    values are multiplied by ``factor^3`` (unnormalised DFT).
+    """
+    factor = int(factor)
+    if factor < 1:
+        raise ValueError(f"mesh factor must be >= 1, got {factor}")
+    n = field_k.shape[0]
+    if factor == 1:
+        return field_k
+    nf = factor * n
+    out = np.zeros((nf, nf, nf // 2 + 1), dtype=np.complex128)
+    idx = (np.fft.fftfreq(n, d=1.0 / n).astype(np.int64)) % nf
+    out[np.ix_(idx, idx, np.arange(n // 2 + 1))] = field_k * float(factor) ** 3
+    return out
 
 
 def displacement_potentials(
@@ -239,7 +335,8 @@ def displacement_potentials(
 
     ``mu2 = phi11 phi22 + phi11 phi33 + phi22 phi33 - phi12^2 - phi13^2 - phi23^2`` is formed in real space
     from ``phi_ij = irfftn(k_i k_j delta_k / k^2)`` (the second derivatives ``d_i d_j phi1``); the ``k = 0``
-    mode of both potentials is zero.  Returns ``(phi1_k, phi2_k)`` with ``phi2_k = None`` for ``order`` 1.
+    mode of both potentials is zero, and so are the Nyquist planes of ``phi2_k`` (``mu2``, a product of mesh
+    fields, has power there even though ``delta_k`` has none).  Returns ``(phi1_k, phi2_k)`` with ``phi2_k = None`` for ``order`` 1.
     """
     n = delta_k.shape[0]
     if delta_k.shape != (n, n, n // 2 + 1):
@@ -276,6 +373,8 @@ def displacement_potentials(
     mu2_k = scipy.fft.rfftn(mu2.reshape(shape), workers=workers)
     del mu2
     phi2_k = -mu2_k * inv_k2
+    # mu2 has power on the Nyquist planes again (products of fields): drop it there too, as for delta
+    phi2_k[~_nyquist_mask(n)] = 0.0
     return phi1_k, phi2_k
 
 
@@ -284,14 +383,15 @@ def lpt_fields(
     box: float,
     order: int = 2,
     shift: float = 0.0,
-    deconvolve_cic: bool = False,
+    window_k: np.ndarray | None = None,
     workers: int | None = None,
 ):
     """Yield ``(axis, psi1_axis, psi2_axis)`` for axis 0, 1, 2: the displacement fields on the mesh.
 
     ``psi1 = -grad phi1`` and ``psi2 = +grad phi2`` (module docstring) as ``(n, n, n)`` real arrays
     evaluated at ``q = (j + shift) Delta`` (``shift`` in cells, a Fourier phase factor), optionally divided
-    by the CIC window in Fourier space (for trilinear interpolation to other positions).  ``psi2_axis`` is
+    by ``window_k`` in Fourier space (after ``mu2`` is formed; for interpolation to other positions,
+    :func:`interpolation_window_k`).  ``psi2_axis`` is
     ``None`` for ``order`` 1.  Components are produced one at a time to bound the memory (a few ``n^3``
     arrays).
     """
@@ -303,8 +403,8 @@ def lpt_fields(
     if shift != 0.0:
         d = float(box) / n * float(shift)
         factor = np.exp(1j * kx * d) * np.exp(1j * ky * d) * np.exp(1j * kz * d)
-    if deconvolve_cic:
-        w = 1.0 / cic_window_k(n)
+    if window_k is not None:
+        w = 1.0 / window_k
         factor = w if factor is None else factor * w
     if factor is not None:
         phi1_k = phi1_k * factor
@@ -364,6 +464,8 @@ def lpt_particles(
     order: int = 2,
     q: np.ndarray | None = None,
     shift: float = 0.0,
+    interpolation: str = "spline",
+    mesh_factor: int = 2,
     workers: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     r"""Positions and velocities of particles displaced from their pre-IC positions by 1LPT / 2LPT.
@@ -379,7 +481,7 @@ def lpt_particles(
     Parameters
     ----------
     delta_k
-        ``rfftn`` of the linear density for ``D1 = 1`` (:func:`linear_density_k`).
+        ``rfftn`` of the linear density for ``D1 = 1`` (:func:`linear_density_k`), ``n^3`` mesh.
     box
         Box side ``L``.
     D1, f1, D2, f2
@@ -389,9 +491,11 @@ def lpt_particles(
     order
         1 (Zel'dovich) or 2.
     q
-        ``None`` for the corner lattice of ``n^3`` particles at ``(j + shift) Delta`` (exact evaluation),
-        else ``(N, 3)`` pre-IC positions (a glass) at which the fields are interpolated trilinearly after
-        CIC deconvolution (``shift`` must then be 0: shift ``q`` instead).
+        ``None`` for the corner lattice of ``n^3`` particles at ``(j + shift) Delta`` (exact evaluation on
+        the ``n^3`` mesh), else ``(N, 3)`` pre-IC positions (a glass; ``shift`` must then be 0: shift ``q``
+        instead) at which the fields are interpolated (module docstring).
+    interpolation, mesh_factor
+        For ``q``: ``"spline"`` (cubic B-spline) or ``"linear"``, from a mesh of ``mesh_factor n`` per side.
     workers
         ``scipy.fft`` threads.
 
@@ -402,29 +506,33 @@ def lpt_particles(
     """
     n = delta_k.shape[0]
     box = float(box)
+    window = None
     if q is None:
         q0 = lattice_positions(n, box, shift)
+        field_k = delta_k
     else:
         if shift != 0.0:
             raise ValueError("shift the pre-IC positions q instead of passing shift with q")
         q0 = np.ascontiguousarray(q, dtype=np.float64)
         if q0.ndim != 2 or q0.shape[1] != 3:
             raise ValueError(f"q must be (N, 3), got {q0.shape}")
+        field_k = refine_k(delta_k, mesh_factor)
+        window = interpolation_window_k(field_k.shape[0], interpolation)
+    interp = spline_interpolate if interpolation == "spline" else trilinear_interpolate
     npart = q0.shape[0]
-    if q is None and npart != n**3:
-        raise ValueError("internal: lattice size does not match the mesh")
     pos = q0.copy()
     vel = np.zeros((npart, 3))
     s1 = np.zeros(npart)
     s2 = np.zeros(npart)
-    for axis, psi1, psi2 in lpt_fields(delta_k, box, order, shift if q is None else 0.0,
-                                       deconvolve_cic=q is not None, workers=workers):
+    for axis, psi1, psi2 in lpt_fields(field_k, box, order, shift if q is None else 0.0,
+                                       window_k=window, workers=workers):
         if q is None:
             d1 = psi1.ravel()
             d2 = None if psi2 is None else psi2.ravel()
         else:  # every component is interpolated at the unperturbed positions q0
-            d1 = trilinear_interpolate(psi1, q0, box)
-            d2 = None if psi2 is None else trilinear_interpolate(psi2, q0, box)
+            d1 = interp(psi1, q0, box)
+            d2 = None if psi2 is None else interp(psi2, q0, box)
+        del psi1, psi2
         disp1 = D1 * d1
         s1 += disp1 * disp1
         dx = disp1.copy()
