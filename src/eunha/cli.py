@@ -3,6 +3,10 @@
     eunha run PARAMS.yml [--output-dir DIR] [-P Section:key=value ...] [--quiet] [--debug]
     eunha check PARAMS.yml [-P ...]          validate and print the resolved parameters; runs nothing
     eunha params --template                  print a documented template generated from the schema
+    eunha glass OUTPUT.hdf5 --particles-per-side N [--seed S] [--plot PNG]
+                                             glass pre-initial conditions (eunha.ics.glass)
+    eunha analyse power SNAPSHOT [--grid N] [--assignment cic|tsc] [--species all,dm,gas] [--plot PNG]
+                                             matter power spectra of a snapshot (eunha.analysis.power_command)
 
 Bad input (malformed YAML, unknown keys, wrong types, out-of-range values, missing or invalid initial
 conditions, an unwritable output directory) ends with a one-line message on stderr naming the file and the
@@ -39,7 +43,28 @@ def _parser() -> argparse.ArgumentParser:
     common(c)
     t = sub.add_parser("params", help="parameter-file helpers")
     t.add_argument("--template", action="store_true", help="print a documented template")
+
+    from .analysis.power_command import add_power_arguments
+    from .ics.glass import add_glass_arguments
+
+    g = sub.add_parser("glass", help="make a glass pre-initial-condition file (White 1994)")
+    add_glass_arguments(g)
+    g.add_argument("--debug", action="store_true", help="show Python tracebacks")
+    an = sub.add_parser("analyse", help="analysis of snapshots")
+    an_sub = an.add_subparsers(dest="analysis")
+    pw = an_sub.add_parser("power", help="matter power spectra P(k) of a snapshot")
+    add_power_arguments(pw)
+    pw.add_argument("--debug", action="store_true", help="show Python tracebacks")
     return p
+
+
+def _tool(args, fn) -> int:
+    """Run a tool subcommand: its bad input (ValueError, OSError) becomes a one-line error, exit 2."""
+    logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
+    try:
+        return int(fn(args) or 0)
+    except (ValueError, OSError) as exc:
+        return _fail(str(exc), getattr(args, "debug", False))
 
 
 def _fail(msg: str, debug: bool, code: int = EXIT_USAGE) -> int:
@@ -71,6 +96,17 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_USAGE
         sys.stdout.write(parameters_template())
         return 0
+    if args.command == "glass":
+        from .ics.glass import glass_command
+
+        return _tool(args, glass_command)
+    if args.command == "analyse":
+        if args.analysis != "power":
+            print("eunha analyse: use 'eunha analyse power SNAPSHOT'", file=sys.stderr)
+            return EXIT_USAGE
+        from .analysis.power_command import power_command
+
+        return _tool(args, power_command)
 
     from .config import ConfigError, dump_parameters, load_parameters
 

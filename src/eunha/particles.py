@@ -65,10 +65,13 @@ _P = (-1.0, 1.0, -2.0, 0.0)
 
 _COMMON = (
     FieldSpec("pos", np.float64, 3, "Coordinates", _L, 1.0, "Position (comoving in cosmological runs)"),
-    FieldSpec("vel", np.float64, 3, "Velocities", _V, 0.0, "Velocity (half-step value of the leapfrog)"),
+    FieldSpec("vel", np.float64, 3, "Velocities", _V, 0.0,
+              "Velocity (half-step value of the leapfrog); canonical momentum p = a^2 dx/dt in cosmological runs"),
     FieldSpec("mass", np.float64, 1, "Masses", _M, 0.0, "Particle mass"),
     FieldSpec("ids", np.int64, 1, "ParticleIDs", _NONE, 0.0, "Unique particle identifier"),
-    FieldSpec("acc", np.float64, 3, None, _ACC, 0.0, "Acceleration at the particle's last force computation"),
+    FieldSpec("acc", np.float64, 3, None, _ACC, 0.0,
+              "Gravitational (+ external) acceleration at the last force computation; comoving -grad_x phi_c in "
+              "cosmological runs"),
     FieldSpec("time_bin", np.int8, 1, None, _NONE, 0.0, "Step length in ticks is 2**time_bin (timeline.py)"),
     FieldSpec("ti_begin", np.int64, 1, None, _NONE, 0.0, "Integer time of the start of the current step"),
     FieldSpec("ti_end", np.int64, 1, None, _NONE, 0.0,
@@ -81,6 +84,8 @@ GAS_FIELDS: tuple[FieldSpec, ...] = _COMMON + (
     FieldSpec("rho", np.float64, 1, "Density", _RHO, -3.0, "SPH density (paper eq. 14)"),
     FieldSpec("entropy", np.float64, 1, "Entropy", None, 0.0,
               "Entropic function A = P / rho**gamma (half-step value); units depend on gamma"),
+    FieldSpec("acc_hydro", np.float64, 3, None, _ACC, 0.0,
+              "SPH acceleration (``acc`` holds gravity); comoving -grad_x P_c / rho_c in cosmological runs"),
     FieldSpec("dentropy_dt", np.float64, 1, None, _INVT, 0.0, "Rate of change of A from viscosity"),
     FieldSpec("f_gradh", np.float64, 1, None, _NONE, 0.0, "grad-h correction factor f_i (paper eq. 19)"),
     FieldSpec("div_v", np.float64, 1, None, _INVT, 0.0, "SPH velocity divergence"),

@@ -35,10 +35,11 @@ from . import __version__
 from .config import Parameters, dump_parameters, flatten_parameters
 from .hydro.solver import SCHEMES
 from .ics import make_initial_conditions
-from .integrator import drift_positions, kick, predict, wrap_periodic
+from .integrator import drift_positions, wrap_periodic
 from .io.snapshot import write_snapshot
 from .io.snapshot_fields import gas_datasets, nbody_datasets
 from .particles import PART_TYPE, ParticleSet
+from .timestep.clock import make_clock
 from .timestep.limiter import MAX_BIN_DIFFERENCE, limit_active_bins, wake_up, wake_up_targets
 from .timestep.timeline import Timeline
 
@@ -48,6 +49,8 @@ log = logging.getLogger(__name__)
 
 #: particle kinds in snapshot / gravity order
 KINDS = ("gas", "dm", "stars")
+#: default largest step in ln a of cosmological runs (GADGET's MaxSizeTimestep is typically 0.01-0.03)
+COSMOLOGY_MAX_STEP = 0.025
 
 
 class RunError(Exception):
@@ -93,7 +96,14 @@ class Simulation:
         self.box = np.asarray(run.box_vector(), dtype=np.float64)
         self.periodic = run.periodic
         ti = params.TimeIntegration
-        self.timeline = Timeline(ti.time_begin, ti.time_end, ti.max_level, ti.max_step)
+        #: maps timeline intervals to leapfrog factors; the timeline runs in ln a in cosmological runs
+        self.clock = make_clock(params)
+        self.comoving = self.clock.comoving
+        tau0, tau1 = self.clock.tau_of(ti.time_begin), self.clock.tau_of(ti.time_end)
+        max_step = ti.max_step
+        if self.comoving and max_step is None:
+            max_step = min(COSMOLOGY_MAX_STEP, (tau1 - tau0) / 16.0)
+        self.timeline = Timeline(tau0, tau1, ti.max_level, max_step)
         parts = make_initial_conditions(params)
         self.particles: dict[str, ParticleSet] = {k: parts[k] for k in KINDS if k in parts and parts[k].n > 0}
         if not self.particles:
@@ -115,11 +125,15 @@ class Simulation:
         self.step_count = 0
         self.snapshot_count = 0
         self.snapshots: list[Path] = []
-        self._pending_outputs = sorted(set(params.Output.times) | {ti.time_end})
+        # output times on the timeline (ln a in cosmological runs)
+        self._pending_outputs = sorted({self.clock.tau_of(t) for t in params.output_times()})
+        self._pending_outputs[-1] = tau1
         self.phase_time = dict.fromkeys(_PHASES, 0.0)
         self.energy_initial = None
         self.energy_last = None
         self.woken_total = 0
+        self._li_integral = 0.0  # Layzer-Irvine integral (cosmological runs), see _conserved
+        self._li_last = None
         self.particle_updates = 0
         self._step_log = None
         self._bin_log = None
@@ -153,106 +167,171 @@ class Simulation:
         self._step_log = open(self.output_dir / "timesteps.txt", "w")
         self._bin_log = open(self.output_dir / "timebins.txt", "w")
         self._bin_log.write("# step time  then bin:active_count for each occupied time bin (step = 2**bin ticks)\n")
+        self._step_log.write("# time: simulation time (scale factor a in cosmological runs); dt: step on the "
+                             "timeline (d ln a in cosmological runs); energies physical; E_tot without the "
+                             "Layzer-Irvine term\n")
         self._step_log.write("# step time dt n_active E_kin E_int E_pot E_tot "
                              + " ".join(f"wall_{p}" for p in _PHASES) + " P_x P_y P_z\n")
 
     # -- physics pieces -------------------------------------------------------------------------------
+    def _tau(self, ti) -> np.ndarray:
+        """Timeline variable of tick(s) ``ti`` (t, or ln a in cosmological runs)."""
+        tl = self.timeline
+        return tl.t_begin + np.asarray(ti, dtype=np.float64) * tl.dt_base
+
     def _t_mid(self, ps: ParticleSet) -> np.ndarray:
         """Middle of each particle's current step (where the half-step velocity is exact)."""
         tl = self.timeline
         return tl.t_begin + 0.5 * (ps.ti_begin + ps.ti_end).astype(np.float64) * tl.dt_base
 
+    def _has_hydro(self, kind: str) -> bool:
+        return kind == "gas" and self.hydro is not None
+
+    def _predict_velocity(self, ps: ParticleSet, t: float) -> np.ndarray:
+        """vel at ``t`` from the half-step value: + acc gravkick(t_mid, t) + acc_hydro hydrokick(t_mid, t)."""
+        t_mid = self._t_mid(ps)
+        t_arr = np.full(ps.n, t)
+        out = ps.vel + ps.acc * np.asarray(self.clock.gravkick(t_mid, t_arr))[:, None]
+        if self._has_hydro(ps.kind):
+            out += ps.acc_hydro * np.asarray(self.clock.hydrokick(t_mid, t_arr))[:, None]
+        return out
+
+    def _predict_entropy(self, t: float) -> np.ndarray:
+        gas = self.gas
+        return gas.entropy + gas.dentropy_dt * self.clock.physical_time(self._t_mid(gas), np.full(gas.n, t))
+
     def _predicted_sph_state(self, t: float, active: np.ndarray) -> dict[str, np.ndarray]:
-        """h and rho of every gas particle at time t: from the last density estimate (at the start of the
-        particle's step) predicted with the velocity divergence, rho(t) = rho exp(-div v dt),
-        h(t) = h exp(div v dt / ndim) (GADGET-2's prediction); the caller overwrites the active ones."""
+        """Comoving h and rho of every gas particle at time t: from the last density estimate (at the start of
+        the particle's step) predicted with the velocity divergence over the physical time elapsed,
+        rho(t) = rho exp(-div v dt), h(t) = h exp(div v dt / ndim) (GADGET-2's prediction; div v is the peculiar
+        divergence, which is what changes the comoving density); the caller overwrites the active ones."""
         gas = self.gas
         state = {k: gas.data[k] for k in ("f_gradh", "div_v", "curl_v", "balsara")}
         if active.size == gas.n:
             state["h"] = gas.h
             state["rho"] = gas.rho
             return state
-        dt = t - self.timeline.t_begin - gas.ti_begin.astype(np.float64) * self.timeline.dt_base
+        dt = self.clock.physical_time(self._tau(gas.ti_begin), np.full(gas.n, t))
         state["rho"] = gas.rho * np.exp(-gas.div_v * dt)
         state["h"] = gas.h * np.exp(gas.div_v * dt / self.ndim)
         return state
 
-    def _hydro_update(self, t: float, vel_pred, entropy_pred, active) -> None:
-        """Tree, densities (active gas) and hydro accelerations (active gas) at time t, into gas.acc."""
+    def _gas_frame(self, t: float, pos: np.ndarray, vel: np.ndarray):
+        """Positions and velocities in the frame the SPH kernels work in: the physical frame in cosmological
+        runs (r = a x, peculiar velocity p / a, box a L, Hubble flow H r_ij in the viscosity); unchanged
+        otherwise.  Returns (pos, vel, a)."""
+        if not self.comoving:
+            return pos, vel, 1.0
+        a = self.clock.a(t)
+        self.hydro.set_frame(a, self.clock.hubble(t))
+        return pos * a, vel / a, a
+
+    def _gas_density(self, t: float, pos, vel, targets, out: dict[str, np.ndarray]) -> None:
+        """Tree over ``pos`` and densities of ``targets`` into ``out`` (comoving h and rho)."""
         gas = self.gas
+        fpos, fvel, a = self._gas_frame(t, pos, vel)
+        self.hydro.build(fpos)
+        self.hydro.density(fpos, fvel, gas.mass, targets, out)
+        if a != 1.0:
+            out["h"][targets] /= a
+            out["rho"][targets] *= a**3
+
+    def _hydro_update(self, t: float, vel_pred, entropy_pred, active) -> None:
+        """Tree, densities (active gas) and hydro accelerations (active gas) at time t, into gas.acc_hydro."""
+        gas = self.gas
+        g = self.params.Hydro.gamma
         t0 = _time.perf_counter()
-        self.hydro.build(gas.pos)
+        fpos, fvel, a = self._gas_frame(t, gas.pos, vel_pred)
+        self.hydro.build(fpos)
         t1 = _time.perf_counter()
-        self.hydro.density(gas.pos, vel_pred, gas.mass, active, gas.data)
+        self.hydro.density(fpos, fvel, gas.mass, active, gas.data)
+        if a != 1.0:
+            gas.h[active] /= a
+            gas.rho[active] *= a**3
         if gas.pending_internal_energy is not None:
-            g = self.params.Hydro.gamma
-            entropy_pred[:] = (g - 1.0) * gas.pending_internal_energy / gas.rho ** (g - 1.0)
+            # u is physical; A = (gamma - 1) u / rho_phys^(gamma - 1)
+            entropy_pred[:] = (g - 1.0) * gas.pending_internal_energy / (gas.rho / a**3) ** (g - 1.0)
             gas.entropy[:] = entropy_pred
             gas.pending_internal_energy = None
         t2 = _time.perf_counter()
         state = self._predicted_sph_state(t, active)
         state["h"][active] = gas.h[active]
         state["rho"][active] = gas.rho[active]
-        res = self.hydro.forces(gas.pos, vel_pred, gas.mass, entropy_pred, state, active)
+        if a != 1.0:
+            state["h"] = state["h"] * a
+            state["rho"] = state["rho"] / a**3
+        res = self.hydro.forces(fpos, fvel, gas.mass, entropy_pred, state, active)
         t3 = _time.perf_counter()
-        gas.acc[active] = res["acc"]
+        # physical dv_pec/dt -> comoving g_h = a^(3 gamma - 2) dv/dt, kicked with hydrokick (timestep/clock.py)
+        gas.acc_hydro[active] = res["acc"] * a ** (3.0 * g - 2.0) if a != 1.0 else res["acc"]
         gas.dentropy_dt[active] = res["dentropy_dt"]
         gas.vsig[active] = res["vsig_max"]
         self.phase_time["tree"] += t1 - t0
         self.phase_time["density"] += t2 - t1
         self.phase_time["force"] += t3 - t2
 
-    def _gravity_update(self, active: dict[str, np.ndarray], want_potential: bool) -> float:
-        """Add gravitational accelerations of the active particles of every type; returns E_pot if asked."""
+    def _gravity_update(self, t: float, active: dict[str, np.ndarray], want_potential: bool) -> float:
+        """Add gravitational accelerations of the active particles of every type; returns E_pot if asked
+        (physical: the comoving potential energy / a)."""
         t0 = _time.perf_counter()
+        a = self.clock.a(t)
+        eps_max = self.params.Gravity.softening_max_physical
+        if self.comoving and eps_max is not None:
+            self.gravity.softening = min(self.params.Gravity.softening, eps_max / a)
         epot = self.gravity.accelerate(self.particles, active, want_potential)
         self.phase_time["gravity"] += _time.perf_counter() - t0
-        return epot
+        return epot / a
 
     def _forces(self, t: float, active: dict[str, np.ndarray], vel_pred: dict, entropy_pred) -> float:
         """All accelerations of the active particles at time t (acc is overwritten); returns E_pot at full sync."""
-        for kind, ps in self.particles.items():
-            if kind != "gas" or self.hydro is None:
-                ps.acc[active[kind]] = 0.0
+        for ps in self.particles.values():
+            ps.acc[active[ps.kind]] = 0.0
         if self.hydro is not None and active["gas"].size:
             self._hydro_update(t, vel_pred["gas"], entropy_pred, active["gas"])
         epot = np.nan
         if self.gravity is not None:
             full = all(active[k].size == ps.n for k, ps in self.particles.items())
-            epot = self._gravity_update(active, want_potential=full)
+            epot = self._gravity_update(t, active, want_potential=full)
         self._check_finite(active)
         return epot
 
     def _check_finite(self, active) -> None:
-        t = self.timeline.time(self.timeline.ti_current)
         for kind, ps in self.particles.items():
-            names = ("acc", "dentropy_dt", "rho", "h") if kind == "gas" and self.hydro is not None else ("acc",)
+            names = ("acc", "acc_hydro", "dentropy_dt", "rho", "h") if self._has_hydro(kind) else ("acc",)
             for name in names:
                 arr = ps.data[name][active[kind]]
                 ok = np.isfinite(arr) if arr.ndim == 1 else np.all(np.isfinite(arr), axis=1)
                 if not np.all(ok):
                     bad = active[kind][np.flatnonzero(~ok)[0]]
                     raise RunError(f"non-finite {name} for {kind} particle ID {ps.ids[bad]} at step "
-                                   f"{self.step_count} (t = {t:.6g})")
+                                   f"{self.step_count} ({self.clock.describe(self.timeline.time(self.timeline.ti_current))})")
 
     def _criterion_steps(self, kind: str, idx: np.ndarray) -> np.ndarray:
-        """Largest acceptable step of each particle ``idx`` of ``kind``: Courant (eq. 27) for gas, the
-        acceleration criterion eta_a sqrt(eps/|a|) and eq. 26 eta_v eps/|v| with gravity, max_step for all."""
+        """Largest acceptable step (timeline units) of each particle ``idx`` of ``kind``: Courant (eq. 27) for
+        gas, the acceleration criterion eta_a sqrt(eps/|a|) and eq. 26 eta_v eps/|v| with gravity, max_step for
+        all.  The criteria use physical quantities (in cosmological runs: eps a, |g/a^2 + g_h a^(2-3 gamma)|,
+        |p|/a, h a) and give a physical dt, turned into d ln a = H dt by the clock."""
         ps = self.particles[kind]
         tl = self.timeline
-        dt = np.full(idx.size, tl.step_length(tl.max_bin))
-        if kind == "gas" and self.hydro is not None:
-            dt = np.minimum(dt, self.hydro.courant_steps(ps.h[idx], ps.vsig[idx],
+        tau = tl.time(tl.ti_current)
+        a = self.clock.a(tau)
+        dt = np.full(idx.size, np.inf)
+        if self._has_hydro(kind):
+            dt = np.minimum(dt, self.hydro.courant_steps(ps.h[idx] * a, ps.vsig[idx],
                                                          self.params.TimeIntegration.courant))
         g = self.params.Gravity
         if (g.enabled or g.external) and g.softening > 0:
-            amag = np.sqrt(np.sum(ps.acc[idx] ** 2, axis=1))
+            eps = (self.gravity.softening if self.gravity is not None else g.softening) * a
+            acc = ps.acc[idx] / a**2
+            if self._has_hydro(kind):
+                acc = acc + ps.acc_hydro[idx] * a ** (2.0 - 3.0 * self.params.Hydro.gamma)
+            amag = np.sqrt(np.sum(acc**2, axis=1))
             with np.errstate(divide="ignore"):
-                dt = np.minimum(dt, np.where(amag > 0, g.eta_acceleration * np.sqrt(g.softening / amag), np.inf))
+                dt = np.minimum(dt, np.where(amag > 0, g.eta_acceleration * np.sqrt(eps / amag), np.inf))
                 if g.eta_velocity > 0:
-                    vmag = np.sqrt(np.sum(ps.vel[idx] ** 2, axis=1))
-                    dt = np.minimum(dt, np.where(vmag > 0, g.eta_velocity * g.softening / vmag, np.inf))
-        return dt
+                    vmag = np.sqrt(np.sum(ps.vel[idx] ** 2, axis=1)) / a
+                    dt = np.minimum(dt, np.where(vmag > 0, g.eta_velocity * eps / vmag, np.inf))
+        return np.minimum(self.clock.timeline_step(dt, tau), tl.step_length(tl.max_bin))
 
     def _assign_steps(self, active: dict[str, np.ndarray], ti_now) -> None:
         """New steps for the active particles (they start at ``ti_now``).
@@ -272,7 +351,7 @@ class Simulation:
             if act.size == 0:
                 continue
             bins = tl.assign_bins(dts[kind], ti_now).astype(np.int64)
-            if kind == "gas" and self.hydro is not None and ti.individual_steps and ti.limiter:
+            if self._has_hydro(kind) and ti.individual_steps and ti.limiter:
                 bins = self._limit(act, bins, ti_now)
             ps.time_bin[act] = bins
             ps.ti_begin[act] = ti_now
@@ -292,32 +371,57 @@ class Simulation:
         allowed = wake_up_targets(act, offsets, nb, bins, is_active, tb, MAX_BIN_DIFFERENCE)
         woken = np.flatnonzero(allowed >= 0)
         if woken.size:
-            t_start = tl.t_begin + gas.ti_begin[woken].astype(np.float64) * tl.dt_base
-            wake_up(woken, allowed[woken], ti_now, tl.dt_base, gas.pos, gas.vel, gas.acc, gas.entropy,
-                    gas.dentropy_dt, gas.ti_begin, gas.ti_end, gas.time_bin, tl.time(ti_now), t_start)
+            wake_up(woken, allowed[woken], ti_now, tl.t_begin, tl.dt_base, self.clock, gas.pos, gas.vel, gas.acc,
+                    gas.acc_hydro, gas.entropy, gas.dentropy_dt, gas.ti_begin, gas.ti_end, gas.time_bin)
             self.woken_total += woken.size
         return bins
 
     def _kick(self, active: dict[str, np.ndarray], which: str) -> None:
-        """Half kick of the active particles over their (old: second half, new: first half) step."""
-        dt_base = self.timeline.dt_base
+        """Half kick of the active particles: ``first`` over [t_begin, t_mid] of the new step, ``second`` over
+        [t_mid, t_end] of the step that just ended; factors from the clock (gravkick for acc, hydrokick for
+        acc_hydro, physical time for the entropy)."""
+        tl = self.timeline
         for kind, ps in self.particles.items():
             act = active[kind]
             if act.size == 0:
                 continue
-            dt = (ps.ti_end[act] - ps.ti_begin[act]).astype(np.float64) * dt_base
-            kick(ps.vel, ps.acc, 0.5 * dt, act)
-            if kind == "gas" and self.hydro is not None:
-                kick(ps.entropy, ps.dentropy_dt, 0.5 * dt, act)
+            tb = ps.ti_begin[act].astype(np.float64)
+            te = ps.ti_end[act].astype(np.float64)
+            mid = tl.t_begin + 0.5 * (tb + te) * tl.dt_base
+            ends = tl.t_begin + (tb if which == "first" else te) * tl.dt_base
+            t0, t1 = (ends, mid) if which == "first" else (mid, ends)
+            ps.vel[act] += ps.acc[act] * np.asarray(self.clock.gravkick(t0, t1))[:, None]
+            if self._has_hydro(kind):
+                ps.vel[act] += ps.acc_hydro[act] * np.asarray(self.clock.hydrokick(t0, t1))[:, None]
+                ps.entropy[act] += ps.dentropy_dt[act] * self.clock.physical_time(t0, t1)
 
     def _energy(self, epot: float) -> tuple[float, float, float]:
-        """Kinetic, thermal and potential energy (valid at full sync points, all velocities full-step)."""
+        """Kinetic, thermal and potential energy (valid at full sync points, all velocities full-step); physical
+        (peculiar) values in cosmological runs."""
+        a = self.clock.a(self.timeline.time(self.timeline.ti_current))
         ekin = sum(0.5 * float(np.sum(ps.mass * np.sum(ps.vel**2, axis=1))) for ps in self.particles.values())
+        ekin /= a * a
         eint = 0.0
         if self.gas is not None and self.hydro is not None:
             g = self.params.Hydro.gamma
-            eint = float(np.sum(self.gas.mass * self.gas.entropy * self.gas.rho ** (g - 1.0))) / (g - 1.0)
+            rho = self.gas.rho / a**3
+            eint = float(np.sum(self.gas.mass * self.gas.entropy * rho ** (g - 1.0))) / (g - 1.0)
         return ekin, eint, (0.0 if not np.isfinite(epot) else float(epot))
+
+    def _conserved(self, t: float, energies) -> float:
+        """The conserved energy: E_kin + E_int + E_pot; in cosmological runs plus the Layzer-Irvine integral
+        int H (2 E_kin + E_pot + 3 (gamma - 1) E_int) dt (trapezoidal between full sync points), for which
+        d/dt (E_kin + E_pot + E_int) = -H (2 E_kin + E_pot + 3 (gamma - 1) E_int) without dissipation."""
+        total = float(sum(energies))
+        if not self.comoving:
+            return total
+        ek, ei, ep = energies
+        rate = self.clock.hubble(t) * (2.0 * ek + ep + 3.0 * (self.params.Hydro.gamma - 1.0) * ei)
+        if self._li_last is not None:
+            t_last, rate_last = self._li_last
+            self._li_integral += 0.5 * (rate + rate_last) * self.clock.physical_time(t_last, t)
+        self._li_last = (t, rate)
+        return total + self._li_integral
 
     # -- output ---------------------------------------------------------------------------------------
     def _write_snapshot(self, t: float, state: dict[str, dict[str, np.ndarray]]) -> Path:
@@ -325,22 +429,31 @@ class Simulation:
         name = f"{self.params.Output.basename}_{self.snapshot_count:04d}.hdf5"
         path = self.output_dir / name
         groups = {}
+        a = self.clock.a(t)
+        cosmo = None
+        if self.comoving:
+            c = self.params.Cosmology
+            cosmo = {"Omega_m": c.Omega_m, "Omega_lambda": c.Omega_lambda, "Omega_b": c.Omega_b, "h": c.h,
+                     "cosmological": True, "h_scaled_units": c.h_scaled_units}
         for kind, ps in self.particles.items():
             st = state[kind]
-            if kind == "gas" and self.hydro is not None:
-                groups[PART_TYPE[kind]] = gas_datasets(ps, st["pos"], st["vel"], st["entropy"], st["rho"],
+            # GADGET's snapshot velocity in cosmological runs: v_pec / sqrt(a) = p / a^1.5
+            vel = st["vel"] / a**1.5 if self.comoving else st["vel"]
+            if self._has_hydro(kind):
+                groups[PART_TYPE[kind]] = gas_datasets(ps, st["pos"], vel, st["entropy"], st["rho"],
                                                        st["h"], self.params.Hydro.gamma)
             else:
-                groups[PART_TYPE[kind]] = nbody_datasets(ps, st["pos"], st["vel"])
+                groups[PART_TYPE[kind]] = nbody_datasets(ps, st["pos"], vel)
         write_snapshot(
-            path, groups, time=t, box=self.box, dimension=self.ndim, unit_system=self.params.Units.model_dump(),
-            parameters=flatten_parameters(self.params), run_name=self.params.Run.name,
+            path, groups, time=self.clock.time_of(t), box=self.box, dimension=self.ndim,
+            unit_system=self.params.Units.model_dump(), parameters=flatten_parameters(self.params),
+            redshift=(1.0 / a - 1.0) if self.comoving else 0.0, cosmology=cosmo, run_name=self.params.Run.name,
             code_version=__version__, extra_header={"Step": np.int64(self.step_count)},
         )
         self.snapshot_count += 1
         self.snapshots.append(path)
         self.phase_time["io"] += _time.perf_counter() - t0
-        log.info("snapshot %s at t = %.6g (step %d)", path, t, self.step_count)
+        log.info("snapshot %s at %s (step %d)", path, self.clock.describe(t), self.step_count)
         return path
 
     def _snapshot_state(self, t_out: float, t_now: float, exact: dict[str, np.ndarray] | None = None) -> dict:
@@ -350,21 +463,19 @@ class Simulation:
         for kind, ps in self.particles.items():
             pos = ps.pos.copy()
             if t_out != t_now:
-                drift_positions(pos, ps.vel, t_out - t_now)
+                drift_positions(pos, ps.vel, self.clock.drift(t_now, t_out))
                 if self.periodic:
                     wrap_periodic(pos, self.box, self.ndim)
-            t_mid = self._t_mid(ps)
-            vel = predict(ps.vel, ps.acc, t_out, t_mid)
+            vel = self._predict_velocity(ps, t_out)
             if exact is not None:
                 vel[exact[kind]] = ps.vel[exact[kind]]
             st = {"pos": pos, "vel": vel}
-            if kind == "gas" and self.hydro is not None:
-                entropy = predict(ps.entropy, ps.dentropy_dt, t_out, t_mid)
+            if self._has_hydro(kind):
+                entropy = self._predict_entropy(t_out)
                 if exact is not None:
                     entropy[exact[kind]] = ps.entropy[exact[kind]]
                 dens = {k: ps.data[k].copy() for k in ("h", "rho", "f_gradh", "div_v", "curl_v")}
-                self.hydro.build(pos)
-                self.hydro.density(pos, vel, ps.mass, np.arange(ps.n, dtype=np.int64), dens)
+                self._gas_density(t_out, pos, vel, np.arange(ps.n, dtype=np.int64), dens)
                 st.update(entropy=entropy, rho=dens["rho"], h=dens["h"])
             out[kind] = st
         return out
@@ -373,7 +484,7 @@ class Simulation:
         out = {}
         for kind, ps in self.particles.items():
             st = {"pos": ps.pos.copy(), "vel": ps.vel.copy()}
-            if kind == "gas" and self.hydro is not None:
+            if self._has_hydro(kind):
                 st.update(entropy=ps.entropy.copy(), rho=ps.rho.copy(), h=ps.h.copy())
             out[kind] = st
         return out
@@ -394,7 +505,7 @@ class Simulation:
         entropy = self.gas.entropy.copy() if self.gas is not None else None
         epot = self._forces(tl.t_begin, active, vel, entropy)
         energies = self._energy(epot)
-        self.energy_initial = sum(energies)
+        self.energy_initial = self._conserved(tl.t_begin, energies)
         self.energy_last = self.energy_initial
         self._log_step(tl.t_begin, 0.0, sum(a.size for a in active.values()), energies)
         if self.params.Output.initial_snapshot:
@@ -416,15 +527,16 @@ class Simulation:
                 self._write_snapshot(t_out, self._snapshot_state(t_out, t_now))
         t0 = _time.perf_counter()
         active, vel_pred = {}, {}
+        drift = self.clock.drift(t_now, t_next)
         for kind, ps in self.particles.items():
-            drift_positions(ps.pos, ps.vel, t_next - t_now)
+            drift_positions(ps.pos, ps.vel, drift)
             if self.periodic:
                 wrap_periodic(ps.pos, self.box, self.ndim)
             active[kind] = np.flatnonzero(ps.ti_end == ti_next)
-            vel_pred[kind] = predict(ps.vel, ps.acc, t_next, self._t_mid(ps))
+            vel_pred[kind] = self._predict_velocity(ps, t_next)
         entropy_pred = None
         if self.gas is not None and self.hydro is not None:
-            entropy_pred = predict(self.gas.entropy, self.gas.dentropy_dt, t_next, self._t_mid(self.gas))
+            entropy_pred = self._predict_entropy(t_next)
         tl.ti_current = ti_next
         self.phase_time["kick_drift"] += _time.perf_counter() - t0
         epot = self._forces(t_next, active, vel_pred, entropy_pred)
@@ -438,7 +550,7 @@ class Simulation:
         energies = (np.nan, np.nan, np.nan)
         if full_sync:
             energies = self._energy(epot)
-            self.energy_last = sum(energies)
+            self.energy_last = self._conserved(t_next, energies)
         while self._pending_outputs and self._pending_outputs[0] <= t_next + tol:
             t_out = self._pending_outputs.pop(0)
             state = self._current_state() if full_sync else self._snapshot_state(t_next, t_next, exact=active)
@@ -456,14 +568,14 @@ class Simulation:
         if bin_counts is not None:
             per_bin = " ".join(f"{b}:{c}" for b, c in enumerate(bin_counts) if c)
             if getattr(self, "_bin_log", None) is not None:
-                self._bin_log.write(f"{self.step_count} {t:.10g} {per_bin}\n")
+                self._bin_log.write(f"{self.step_count} {self.clock.time_of(t):.10g} {per_bin}\n")
         if self._step_log is not None:
             walls = " ".join(f"{self.phase_time[p]:.4f}" for p in _PHASES)
             ek, ei, ep = energies
             # total momentum at full sync points (all velocities full-step), NaN elsewhere
             mom = (sum(np.sum(ps.mass[:, None] * ps.vel, axis=0) for ps in self.particles.values())
                    if np.isfinite(ek) else np.full(3, np.nan))
-            self._step_log.write(f"{self.step_count} {t:.10g} {dt:.6g} {n_active} {ek:.10g} {ei:.10g} {ep:.10g} "
+            self._step_log.write(f"{self.step_count} {self.clock.time_of(t):.10g} {dt:.6g} {n_active} {ek:.10g} {ei:.10g} {ep:.10g} "
                                  f"{ek + ei + ep:.10g} {walls} {mom[0]:.10g} {mom[1]:.10g} {mom[2]:.10g}\n")
         every = self.params.Output.log_every
         if self.step_count % every == 0 or self.timeline.done():
@@ -471,8 +583,8 @@ class Simulation:
             frac = (t - self.timeline.t_begin) / (self.timeline.t_end - self.timeline.t_begin)
             eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
             de = (self.energy_last - self.energy_initial) / abs(self.energy_initial)
-            log.info("step %6d  t = %.6g  dt = %.3e  active = %d [bin:n %s]  dE/E = %+.2e  wall = %.1f s  "
-                     "eta = %.1f s", self.step_count, t, dt, n_active, per_bin, de, wall, eta)
+            log.info("step %6d  %s  dt = %.3e  active = %d [bin:n %s]  dE/E = %+.2e  wall = %.1f s  "
+                     "eta = %.1f s", self.step_count, self.clock.describe(t), dt, n_active, per_bin, de, wall, eta)
 
     def run(self) -> RunSummary:
         """Run to the end time; returns a :class:`RunSummary`."""
@@ -480,14 +592,15 @@ class Simulation:
         self._prepare_output_dir()
         try:
             counts = ", ".join(f"{ps.n} {k}" for k, ps in self.particles.items())
-            log.info("run %s: %s particles, %dD, t = %g -> %g, output in %s", self.params.Run.name, counts,
-                     self.ndim, self.timeline.t_begin, self.timeline.t_end, self.output_dir)
+            log.info("run %s: %s particles, %dD, %s -> %s, output in %s", self.params.Run.name, counts,
+                     self.ndim, self.clock.describe(self.timeline.t_begin), self.clock.describe(self.timeline.t_end),
+                     self.output_dir)
             self.initialise()
             max_steps = self.params.TimeIntegration.max_steps
             while not self.timeline.done():
                 if self.step_count >= max_steps:
                     raise RunError(f"TimeIntegration.max_steps = {max_steps} reached at "
-                                   f"t = {self.timeline.time(self.timeline.ti_current):.6g}")
+                                   f"{self.clock.describe(self.timeline.time(self.timeline.ti_current))}")
                 self.step()
         finally:
             if self._step_log is not None:

@@ -110,7 +110,27 @@ def _two_body(params, summary) -> dict:
     return out
 
 
-POST_RUN = {"riemann": _riemann, "sedov": _sedov, "plummer": _plummer, "two_body": _two_body}
+def _zeldovich(params, summary) -> dict:
+    from .zeldovich_check import plot_zeldovich, zeldovich_errors
+
+    out = {}
+    for s in summary.snapshots:
+        try:
+            e = zeldovich_errors(s, params)
+        except ValueError as exc:  # past shell crossing
+            log.info("%s: %s", s.name, exc)
+            continue
+        out[s.name] = e
+        log.info("%s: a = %.4f  positions max %.2e rms %.2e  velocities max %.2e rms %.2e (of the amplitudes)",
+                 s.name, e["a"], e["position_max"], e["position_rms"], e["velocity_max"], e["velocity_rms"])
+    if out:
+        fig = plot_zeldovich(summary.snapshots, params, summary.output_dir / "zeldovich.png")
+        log.info("figure: %s", fig)
+    return out
+
+
+POST_RUN = {"riemann": _riemann, "sedov": _sedov, "plummer": _plummer, "two_body": _two_body,
+            "zeldovich": _zeldovich}
 
 
 def post_run(params, summary) -> dict | None:

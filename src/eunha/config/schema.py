@@ -391,6 +391,15 @@ class GravitySection(_Section):
     theta: float = Field(0.5, gt=0, le=1.5, description="Barnes-Hut opening angle.")
     criterion: Literal["geometric", "relative"] = Field("geometric", description="Tree opening criterion.")
     pm_grid: int | None = Field(None, ge=8, le=4096, description="PM mesh cells per side (periodic); null: auto.")
+    pm_smoothing_cells: float = Field(
+        1.25, ge=0.5, le=8.0,
+        description="TreePM split scale r_s in PM cells (GADGET's ASMTH); larger is more accurate and slower.",
+    )
+    pm_cutoff: float = Field(
+        4.5, ge=2.0, le=10.0,
+        description="Short-range cut-off r_cut in units of r_s (GADGET's RCUT): the short-range force neglected "
+        "beyond it is 1.8% of the pair force at 4.5, 0.04% at 6 (measured effect: examples/zeldovich).",
+    )
     eta_acceleration: float = Field(
         0.2, gt=0, description="Step criterion dt = eta_acceleration sqrt(eps / |a|) (needs softening > 0)."
     )

@@ -34,6 +34,8 @@ class GravitySolver:
         self.theta = g.theta
         self.criterion = g.criterion
         self.pm_grid = g.pm_grid
+        self.r_s_cells = g.pm_smoothing_cells
+        self.r_cut_rs = g.pm_cutoff
         self.box_size = None if box is None else float(box[0])
         self.external = [
             {"type": e.type, "mass": e.mass, "scale_length": e.scale_length, "center": tuple(e.centre)}
@@ -54,7 +56,7 @@ class GravitySolver:
         epot = 0.0
         if self.enabled:
             kw = dict(box_size=self.box_size, theta=self.theta, pm_grid=self.pm_grid, G=self.G, active=targets,
-                      criterion=self.criterion)
+                      criterion=self.criterion, r_s_cells=self.r_s_cells, r_cut_rs=self.r_cut_rs)
             # the walk costs ~ n_targets log N, the tree build ~ N: small steps run on one thread
             with threads_for(max(targets.size * 50, pos.shape[0] if targets.size > 100 else 0)):
                 if want_potential:

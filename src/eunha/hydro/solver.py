@@ -58,12 +58,26 @@ class HydroSolver:
     def __post_init__(self):
         self.box = np.asarray(self.box, dtype=np.float64)
         self._tree = None
+        self.scale = 1.0
+        self.hubble_flow = 0.0
+
+    def set_frame(self, scale: float, hubble: float) -> None:
+        """Evaluate in the physical frame of a cosmological run: positions given to the methods are physical
+        (a x), the periodic box is ``scale`` times the comoving one, and the viscosity sees the Hubble flow
+        ``hubble * r_ij`` (paper eq. 22).  ``(1, 0)``: a Newtonian run."""
+        self.scale = float(scale)
+        self.hubble_flow = float(hubble)
+
+    @property
+    def frame_box(self) -> np.ndarray:
+        """The periodic box in the current frame."""
+        return self.box * self.scale
 
     # -- neighbour search -------------------------------------------------------------------------------
     def build(self, pos: np.ndarray) -> None:
         """Build the tree over the (drifted) gas positions."""
         with threads_for(len(pos)):
-            self._tree = build_tree(pos, ndim=self.ndim, box=self.box, periodic=self.periodic,
+            self._tree = build_tree(pos, ndim=self.ndim, box=self.frame_box, periodic=self.periodic,
                                     leaf_size=self.leaf_size)
 
     def density(self, pos, vel, mass, targets, out: dict[str, np.ndarray]) -> None:
@@ -80,14 +94,15 @@ class HydroSolver:
             h_t = dist[:, k - 1].copy()
             h = out["h"]
             h[targets] = h_t
-            res = sph_density(pos, vel, mass, h, targets, idx, ndim=self.ndim, box=self.box,
+            res = sph_density(pos, vel, mass, h, targets, idx, ndim=self.ndim, box=self.frame_box,
                               periodic=self.periodic)
         if self.params.energy_correction:
             n_th = idx[:, k - 1]
             d = pos[targets] - pos[n_th]
             if self.periodic:
                 with np.errstate(invalid="ignore", divide="ignore"):
-                    d -= np.where(self.box > 0, self.box * np.round(d / self.box), 0.0)
+                    box = self.frame_box
+                    d -= np.where(box > 0, box * np.round(d / box), 0.0)
             r = np.sqrt(np.sum(d * d, axis=1))
             safe = np.where(r > 0, r, 1.0)
             hdot_knn = np.where(r > 0, np.sum(d * (vel[targets] - vel[n_th]), axis=1) / safe, 0.0)
@@ -121,8 +136,8 @@ class HydroSolver:
             #: the force neighbour lists of the last call (the time-step limiter uses them)
             self.last_neighbours = (np.asarray(targets, dtype=np.int64), offsets, nb)
             res = sph_forces(pos, vel, mass, h, rho, entropy, state["f_gradh"], balsara, targets, offsets,
-                             nb, ndim=self.ndim, box=self.box, periodic=self.periodic, gamma=gamma,
-                             alpha=self.params.alpha_viscosity)
+                             nb, ndim=self.ndim, box=self.frame_box, periodic=self.periodic, gamma=gamma,
+                             alpha=self.params.alpha_viscosity, hubble_flow=self.hubble_flow)
         if self.params.energy_correction:
             t, drho_dh, dhdot = self._energy_terms
             if not np.array_equal(t, np.asarray(targets, dtype=np.int64)):

@@ -77,25 +77,34 @@ def wake_up_targets(targets, offsets, nb_idx, new_bin, is_active, time_bin, max_
     return out
 
 
-def wake_up(idx, allowed_bin, ti_now, dt_base, pos, vel, acc, entropy, dentropy_dt, ti_begin, ti_end,
-            time_bin, t_now: float, t_begin_of_step: np.ndarray) -> None:
+def wake_up(idx, allowed_bin, ti_now, t_begin, dt_base, clock, pos, vel, acc, acc_hydro, entropy, dentropy_dt,
+            ti_begin, ti_end, time_bin) -> None:
     """Cut the current steps of particles ``idx`` short (in place), correcting their half kick and drift.
 
-    The new end is the first tick after ``ti_now`` that is a multiple of ``2**allowed_bin``; the step
-    actually taken is ``L_new = ti_end_new - ti_begin``; the half kick done at the start of the step used
-    ``L_old / 2`` and becomes ``L_new / 2``; the position drifted since the start of the step with the old
-    half-step velocity is corrected by ``dv (t_now - t_begin)``.
+    The new end is the first tick after ``ti_now`` that is a multiple of ``2**allowed_bin``.  The first half
+    kick was done over [tau_begin, tau_mid_old] and must cover [tau_begin, tau_mid_new]: the velocity gets
+    ``acc * gravkick(tau_mid_old, tau_mid_new) + acc_hydro * hydrokick(...)`` and the entropy
+    ``dA/dt * physical_time(...)``; the position, drifted since tau_begin with the old half-step velocity, gets
+    ``dv * drift(tau_begin, tau_now)``.  ``clock`` (:mod:`eunha.timestep.clock`) supplies the factors, so this
+    is exact for Newtonian (all factors are time differences: dv = a (L_new - L_old) / 2) and comoving runs.
+    ``t_begin`` and ``dt_base`` map ticks to the timeline variable (tau = t_begin + ti dt_base).
     """
     if idx.size == 0:
         return
     step = np.int64(1) << allowed_bin.astype(np.int64)
     new_end = (np.int64(ti_now) // step + 1) * step
     new_end = np.minimum(new_end, ti_end[idx])
-    l_old = (ti_end[idx] - ti_begin[idx]).astype(np.float64) * dt_base
-    l_new = (new_end - ti_begin[idx]).astype(np.float64) * dt_base
-    dv = acc[idx] * (0.5 * (l_new - l_old))[:, None]
+    tb = ti_begin[idx].astype(np.float64)
+    tau_b = t_begin + tb * dt_base
+    mid_old = t_begin + 0.5 * (tb + ti_end[idx].astype(np.float64)) * dt_base
+    mid_new = t_begin + 0.5 * (tb + new_end.astype(np.float64)) * dt_base
+    tau_now = t_begin + float(ti_now) * dt_base
+    dv = acc[idx] * np.asarray(clock.gravkick(mid_old, mid_new))[:, None]
+    if acc_hydro is not None:
+        dv += acc_hydro[idx] * np.asarray(clock.hydrokick(mid_old, mid_new))[:, None]
     vel[idx] += dv
-    pos[idx] += dv * (t_now - t_begin_of_step)[:, None]
-    entropy[idx] += dentropy_dt[idx] * 0.5 * (l_new - l_old)
+    pos[idx] += dv * np.asarray(clock.drift(tau_b, np.full(idx.size, tau_now)))[:, None]
+    if entropy is not None:
+        entropy[idx] += dentropy_dt[idx] * clock.physical_time(mid_old, mid_new)
     ti_end[idx] = new_end
     time_bin[idx] = allowed_bin.astype(time_bin.dtype)
