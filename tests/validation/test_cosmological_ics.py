@@ -374,7 +374,7 @@ def test_glass_pre_ics(tmp_path, table):
     lp = linear_power(p)
     d1 = p.Cosmology.model().D1(0.01)
     w = lpt.white_noise_k(n, 7, fixed_amplitude=True)
-    amp = lambda k: np.sqrt(lp.p_matter(k) / 1.0) * lp.ratio("cdm", k)  # noqa: E731 (units: Mpc/h)
+    amp = lambda k: np.sqrt(lp.p_matter(k) / 1.0) * lp.ratio("cdm", k)
     dk = lpt.linear_density_k(w, L, amp) / n**3
     kx, ky, kz = lpt.wave_vectors(n, L)
     K = np.stack(np.meshgrid(kx, ky, kz, indexing="ij"), axis=-1)

@@ -116,7 +116,8 @@ _KMAX_SAFETY = 1.25
 def _cosmological_section(params: Parameters) -> CosmologicalICs:
     ic = params.InitialConditions
     if not isinstance(ic, CosmologicalICs):
-        raise ValueError(f"InitialConditions.type is {ic.type!r}, not 'cosmological'")
+        # a ValueError: make_initial_conditions turns it into an ICError
+        raise ValueError(f"InitialConditions.type is {ic.type!r}, not 'cosmological'")  # noqa: TRY004
     if not params.Cosmology.enabled:
         raise ValueError("cosmological initial conditions need Cosmology.enabled = true")
     return ic
@@ -195,12 +196,13 @@ def particle_masses(params: Parameters, n_particles: int | None = None) -> dict[
     vol = _box(params) ** 3
     rho_c = critical_density_internal(params)
     if ic.gas:
-        return {"dm": (cp.Omega_m - cp.Omega_b) * rho_c * vol / npart, "gas": cp.Omega_b * rho_c * vol / npart}
+        return {"dm": (cp.Omega_m - cp.Omega_b) * rho_c * vol / npart,
+                "gas": cp.Omega_b * rho_c * vol / npart}
     return {"dm": cp.Omega_m * rho_c * vol / npart}
 
 
 def gas_temperature(params: Parameters) -> tuple[float, float, float]:
-    """``(T [K], x_e, mu)`` of the gas at ``a_init``: Recfast (CAMB) or ``gas_temperature_K`` (neutral gas)."""
+    """``(T [K], x_e, mu)`` of the gas at ``a_init``: Recfast (CAMB), or ``gas_temperature_K`` (neutral)."""
     ic = _cosmological_section(params)
     if ic.gas_temperature_K is not None:
         x_e = 0.0
@@ -293,19 +295,19 @@ def make_cosmological(params: Parameters, workers: int | None = None) -> dict[st
         logger.info(
             "cosmological ICs %s (%s field): %d particles, mass %.6g; |D1 psi1| rms %.4g max %.4g, "
             "|D2 psi2| rms %.4g max %.4g (mean spacing %.4g)",
-            kind, species, npart, masses[kind], st["rms_psi1"], st["max_psi1"], st["rms_psi2"], st["max_psi2"],
-            spacing,
+            kind, species, npart, masses[kind], st["rms_psi1"], st["max_psi1"], st["rms_psi2"],
+            st["max_psi2"], spacing,
         )
         if st["max_psi1"] > spacing:
             logger.warning("cosmological ICs %s: largest displacement %.3g exceeds the mean spacing %.3g "
-                           "(shell crossing at the start; begin earlier)", kind, st["max_psi1"], spacing)
+                           "(perturbation theory is stretched: start earlier)", kind, st["max_psi1"], spacing)
         out[kind] = ps
     if ic.gas:
         temp, x_e, mu = gas_temperature(params)
         entropy = gas_entropy(params)
         out["gas"].set("entropy", entropy)
-        logger.info("cosmological ICs gas: T = %.2f K, x_e = %.3e, mu = %.4f, entropy A = %.6g", temp, x_e, mu,
-                    entropy)
+        logger.info("cosmological ICs gas: T = %.2f K, x_e = %.3e, mu = %.4f, entropy A = %.6g",
+                    temp, x_e, mu, entropy)
     logger.info(
         "cosmological ICs at a = %.6g (z = %.4g): D1 %.6g f1 %.5f D2 %.6g f2 %.5f, L = %g, N = %d^3, "
         "%s, %s pre-ICs, %.2f s",
@@ -445,7 +447,7 @@ def _has_dest(parser: argparse.ArgumentParser, dest: str) -> bool:
 
 
 def add_ics_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``eunha ics PARAMS.yml [-o OUTPUT.hdf5] [--plot PNG] [--gadget-velocities] [-P ...] [--debug]``.
+    """Arguments of ``eunha ics PARAMS.yml [-o OUT.hdf5] [--plot PNG] [--gadget-velocities] [-P ...]``.
 
     ``params``, ``-P`` and ``--debug`` are added only if the parser does not have them already (so the
     caller's common arguments may be added before).
@@ -460,7 +462,8 @@ def add_ics_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", default=None,
                         help="IC file to write (default: <parameter file stem>_ics.hdf5 next to it)")
     parser.add_argument("--gadget-velocities", action="store_true",
-                        help="store GADGET's v_peculiar / sqrt(a) instead of the canonical momentum p = a^2 dx/dt")
+                        help="store GADGET's v_peculiar / sqrt(a) instead of the canonical momentum "
+                        "p = a^2 dx/dt")
     parser.add_argument("--plot", default=None, metavar="PNG",
                         help="also draw the measured P(k) of each species against the input spectrum")
 
@@ -482,7 +485,8 @@ def _plot(path: str, measured: dict[str, dict], params: Parameters) -> None:
     ax.set_ylabel("P(k) [internal length^3]")
     axr.set_ylabel("measured / input")
     a = params.TimeIntegration.time_begin
-    ax.set_title(f"{params.Run.name}: z = {1.0 / a - 1.0:.4g}, N = {params.InitialConditions.particles_per_side}^3")
+    n = params.InitialConditions.particles_per_side
+    ax.set_title(f"{params.Run.name}: z = {1.0 / a - 1.0:.4g}, N = {n}^3")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)

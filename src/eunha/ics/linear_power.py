@@ -174,8 +174,17 @@ def _readonly(a) -> np.ndarray:
     return arr
 
 
+def _import_camb():
+    try:
+        import camb
+    except ImportError:
+        raise ValueError("the camb package is needed for CAMB spectra and the Recfast temperature "
+                         "(pip install camb), or use power_spectrum: file and gas_temperature_K") from None
+    return camb
+
+
 def _camb_params(Omega_m, Omega_b, Omega_lambda, Omega_r, h, n_s, As):
-    import camb
+    camb = _import_camb()
 
     pars = camb.CAMBparams()
     pars.set_cosmology(
@@ -226,20 +235,26 @@ def camb_linear_power(cosmo, z_init: float, kmax_h: float) -> LinearPower:
     """
     if not z_init >= 0.0:
         raise ValueError(f"z_init must be >= 0, got {z_init}")
+    if not cosmo.Omega_b > 0.0:
+        raise ValueError("CAMB needs Omega_b > 0 (its recombination fails without baryons); for a baryon-free "
+                         "spectrum use power_spectrum: file")
     return _camb_linear_power_cached(_cosmo_key(cosmo), round(float(z_init), 10), _kmax_bucket(kmax_h))
 
 
 @lru_cache(maxsize=16)
 def _camb_linear_power_cached(key: tuple, z_init: float, kmax_h: float) -> LinearPower:
-    import camb
+    camb = _import_camb()
     from camb import model
 
     Omega_m, Omega_b, Omega_lambda, Omega_r, h, n_s, sigma8 = key
-    pars = _camb_params(Omega_m, Omega_b, Omega_lambda, Omega_r, h, n_s, _AS_REFERENCE)
     zs = [z_init, 0.0] if z_init > 0.0 else [0.0]
-    pars.set_matter_power(redshifts=zs, kmax=kmax_h * h, nonlinear=False, silent=True)
-    pars.NonLinear = model.NonLinear_none
-    res = camb.get_results(pars)
+    try:
+        pars = _camb_params(Omega_m, Omega_b, Omega_lambda, Omega_r, h, n_s, _AS_REFERENCE)
+        pars.set_matter_power(redshifts=zs, kmax=kmax_h * h, nonlinear=False, silent=True)
+        pars.NonLinear = model.NonLinear_none
+        res = camb.get_results(pars)
+    except camb.CAMBError as exc:
+        raise ValueError(f"CAMB failed for this cosmology: {exc}") from None
     s8_ref = float(res.get_sigma8_0())
     scale = (sigma8 / s8_ref) ** 2
     kh, z_out, pk = res.get_linear_matter_power_spectrum(var1="delta_tot", var2="delta_tot",
@@ -308,16 +323,21 @@ def recombination_state(cosmo, z: float) -> tuple[float, float]:
     """
     if not z >= 0.0:
         raise ValueError(f"z must be >= 0, got {z}")
+    if not cosmo.Omega_b > 0.0:
+        raise ValueError("the Recfast temperature needs Omega_b > 0")
     return _recombination_cached(_cosmo_key(cosmo), round(float(z), 10))
 
 
 @lru_cache(maxsize=16)
 def _recombination_cached(key: tuple, z: float) -> tuple[float, float]:
-    import camb
+    camb = _import_camb()
 
     Omega_m, Omega_b, Omega_lambda, Omega_r, h, n_s, _ = key
-    pars = _camb_params(Omega_m, Omega_b, Omega_lambda, Omega_r, h, n_s, _AS_REFERENCE)
-    res = camb.get_background(pars)
+    try:
+        pars = _camb_params(Omega_m, Omega_b, Omega_lambda, Omega_r, h, n_s, _AS_REFERENCE)
+        res = camb.get_background(pars)
+    except camb.CAMBError as exc:
+        raise ValueError(f"CAMB (Recfast) failed for this cosmology: {exc}") from None
     ev = res.get_background_redshift_evolution(np.array([z]), ["T_b", "x_e"], format="dict")
     t_b, x_e = float(ev["T_b"][0]), float(ev["x_e"][0])
     logger.info("Recfast (CAMB): T_b = %.2f K, x_e = %.3e at z = %g (T_CMB = %.2f K)", t_b, x_e, z,

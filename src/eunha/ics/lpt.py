@@ -37,11 +37,11 @@ with ``delta_L`` the linear density contrast for ``D1 = 1`` (``D1`` normalised t
 space ``psi1_k = i k delta_k / k^2`` (so ``-div psi1 = delta_L``: the Zel'dovich density) and
 ``psi2_k = -i k mu2_k / k^2``.  ``phi1_ij = irfftn(k_i k_j delta_k / k^2)`` are evaluated on the mesh and
 ``mu2`` formed in real space (products of mesh values; the modes they alias from above ``k_Ny`` are not
-removed, the usual practice of 2LPT codes), and the Nyquist planes of ``mu2_k`` are zeroed like those of
-``delta_k``.  To second order the Eulerian density of the displaced
-particles is ``delta = D1 delta_L + D1^2 [F2 kernel]``: for two perpendicular waves the mode
-``k1 + k2`` has ``F2 = (1 - D2 / D1^2) / 2`` (5/7 in Einstein-de Sitter, 1/2 for the Zel'dovich
-approximation), which the tests check.
+removed, the usual practice of 2LPT codes); the Nyquist planes of ``mu2_k`` are zeroed like those of
+``delta_k``.  To second order the Eulerian density of the displaced particles is ``delta = D1 delta_L +
+D1^2 [F2 kernel]``: for two perpendicular waves the mode ``k1 + k2`` has ``F2 = (1 - D2 / D1^2) / 2``
+(5/7 in Einstein-de Sitter, 1/2 for the Zel'dovich approximation, 2/7 with the sign of ``D2`` flipped),
+which the tests check.
 
 Evaluation at the particles (:func:`lpt_particles`)
 ---------------------------------------------------
@@ -81,9 +81,9 @@ __all__ = [
     "refine_k",
     "spline_interpolate",
     "trilinear_interpolate",
-    "wrap_into_box",
     "wave_vectors",
     "white_noise_k",
+    "wrap_into_box",
 ]
 
 logger = logging.getLogger(__name__)
@@ -131,7 +131,7 @@ def _bspline3_weights(t):
 
 @njit(cache=True, parallel=True)
 def _bspline3_kernel(coef, pos, inv_delta, out):
-    """``out[p] = sum_j coef[j] beta3(u_p - j)`` (tensor cubic B-spline, periodic; node ``j`` at ``j Delta``)."""
+    """``out[p] = sum_j coef[j] beta3(u_p - j)``: periodic tensor cubic B-spline, node ``j`` at ``j Delta``."""
     n = coef.shape[0]
     for p in prange(pos.shape[0]):
         ux = pos[p, 0] * inv_delta
@@ -336,7 +336,8 @@ def displacement_potentials(
     ``mu2 = phi11 phi22 + phi11 phi33 + phi22 phi33 - phi12^2 - phi13^2 - phi23^2`` is formed in real space
     from ``phi_ij = irfftn(k_i k_j delta_k / k^2)`` (the second derivatives ``d_i d_j phi1``); the ``k = 0``
     mode of both potentials is zero, and so are the Nyquist planes of ``phi2_k`` (``mu2``, a product of mesh
-    fields, has power there even though ``delta_k`` has none).  Returns ``(phi1_k, phi2_k)`` with ``phi2_k = None`` for ``order`` 1.
+    fields, has power there even though ``delta_k`` has none).  Returns ``(phi1_k, phi2_k)`` with
+    ``phi2_k = None`` for ``order`` 1.
     """
     n = delta_k.shape[0]
     if delta_k.shape != (n, n, n // 2 + 1):
