@@ -473,6 +473,7 @@ def _plot(path: str, measured: dict[str, dict], params: Parameters) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, (ax, axr) = plt.subplots(2, 1, sharex=True, figsize=(6, 6), gridspec_kw={"height_ratios": [3, 1]})
     for kind, m in measured.items():
@@ -481,6 +482,7 @@ def _plot(path: str, measured: dict[str, dict], params: Parameters) -> None:
         err = np.sqrt(2.0 / np.maximum(m["n_modes"], 1))
         axr.errorbar(m["k"], m["P"] / m["P_input"], yerr=err, fmt="o", ms=3, color=line.get_color())
     axr.axhline(1.0, color="k", lw=0.5)
+    axr.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     axr.set_xlabel("k [rad / internal length]")
     ax.set_ylabel("P(k) [internal length^3]")
     axr.set_ylabel("measured / input")
