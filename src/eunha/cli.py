@@ -1,6 +1,6 @@
 """The ``eunha`` command line.
 
-    eunha run PARAMS.yml [--output-dir DIR] [-P Section:key=value ...] [--quiet] [--debug]
+    eunha run PARAMS.yml [--output-dir DIR] [-P Section:key=value ...] [--restart] [--quiet] [--debug]
     eunha check PARAMS.yml [-P ...]          validate and print the resolved parameters; runs nothing
     eunha params --template                  print a documented template generated from the schema
     eunha glass OUTPUT.hdf5 --particles-per-side N [--seed S] [--plot PNG]
@@ -39,6 +39,8 @@ def _parser() -> argparse.ArgumentParser:
     common(r)
     r.add_argument("--output-dir", default=None, help="output directory (overrides Output.directory)")
     r.add_argument("--quiet", action="store_true", help="only warnings and errors")
+    r.add_argument("--restart", action="store_true",
+                   help="continue from the newest usable restart file (Restarts.directory, default OUTPUT/restart)")
     c = sub.add_parser("check", help="validate a parameter file and print the resolved parameters")
     common(c)
     t = sub.add_parser("params", help="parameter-file helpers")
@@ -130,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     from .analysis.post_run import post_run
 
     try:
-        sim = Simulation(params, args.output_dir)
+        sim = Simulation(params, args.output_dir, restart=args.restart)
     except (ICError, RunError, SnapshotError) as exc:
         return _fail(f"{args.params}: {exc}", debug)
     try:
@@ -139,6 +141,12 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(f"{args.params}: {exc}", debug, code=1 if sim.step_count > 0 else EXIT_USAGE)
     except KeyboardInterrupt:
         return _fail("interrupted", debug, code=130)
+    if sim.stopped_by:
+        where = f"; restart file {sim.restart_files[-1]}" if sim.restart_files else " (restarts are disabled)"
+        print(f"eunha: stopped by {sim.stopped_by} at step {sim.step_count}{where}; continue with: eunha run "
+              f"{args.params} --restart" + (f" --output-dir {args.output_dir}" if args.output_dir else ""),
+              file=sys.stderr)
+        return 0
     if params.Output.check_after_run:
         post_run(params, summary)
     return 0

@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
+import threading
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +38,9 @@ from .config import Parameters, dump_parameters, flatten_parameters
 from .hydro.solver import SCHEMES
 from .ics import make_initial_conditions
 from .integrator import drift_positions, wrap_periodic
+from .io.restart import (
+    RestartError, latest_restart, particle_arrays_for_restart, particles_from_restart, write_restart,
+)
 from .io.snapshot import write_snapshot
 from .io.snapshot_fields import gas_datasets, nbody_datasets
 from .particles import PART_TYPE, ParticleSet
@@ -43,7 +48,7 @@ from .timestep.clock import make_clock
 from .timestep.limiter import MAX_BIN_DIFFERENCE, limit_active_bins, wake_up, wake_up_targets
 from .timestep.timeline import Timeline
 
-__all__ = ["Simulation", "RunSummary", "RunError"]
+__all__ = ["Simulation", "RunSummary", "RunError", "NonFiniteError"]
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +60,15 @@ COSMOLOGY_MAX_STEP = 0.025
 
 class RunError(Exception):
     """A run cannot start or cannot go on; the message says why, in one line."""
+
+
+class NonFiniteError(RunError):
+    """A NaN or inf appeared in a particle field during a step."""
+
+
+#: parameters that define the particles and the timeline: a restart must be continued with the same values
+RESTART_FIXED_KEYS = ("Run", "Units", "InitialConditions", "Cosmology", "TimeIntegration.time_begin",
+                      "TimeIntegration.time_end", "TimeIntegration.max_level", "TimeIntegration.max_step")
 
 
 @dataclass
@@ -84,9 +98,11 @@ class Simulation:
     ----------
     params : the resolved parameters.
     output_dir : where snapshots and logs go (created if needed; must be writable).
+    restart : continue from the newest usable restart file in the restart directory (``Restarts.directory``,
+        default ``<output_dir>/restart``) instead of building the initial conditions.
     """
 
-    def __init__(self, params: Parameters, output_dir: str | os.PathLike | None = None):
+    def __init__(self, params: Parameters, output_dir: str | os.PathLike | None = None, restart: bool = False):
         self.params = params
         run = params.Run
         if output_dir is None:
@@ -104,7 +120,13 @@ class Simulation:
         if self.comoving and max_step is None:
             max_step = min(COSMOLOGY_MAX_STEP, (tau1 - tau0) / 16.0)
         self.timeline = Timeline(tau0, tau1, ti.max_level, max_step)
-        parts = make_initial_conditions(params)
+        rs = params.Restarts
+        self.restart_dir = Path(rs.directory) if rs.directory else self.output_dir / "restart"
+        self._resume_state = None
+        if restart:
+            parts = self._load_restart()
+        else:
+            parts = make_initial_conditions(params)
         self.particles: dict[str, ParticleSet] = {k: parts[k] for k in KINDS if k in parts and parts[k].n > 0}
         if not self.particles:
             raise RunError("the initial conditions contain no particles")
@@ -134,6 +156,12 @@ class Simulation:
         self.woken_total = 0
         self._li_integral = 0.0  # Layzer-Irvine integral (cosmological runs), see _conserved
         self._li_last = None
+        self.restart_files: list[Path] = []
+        self.stopped_by: str | None = None  # why run() returned before the end ("SIGTERM", "stop_after_steps")
+        self._signal = None
+        self._last_good = None
+        if self._resume_state is not None:
+            self._apply_restart_state(self._resume_state)
         self.particle_updates = 0
         self._step_log = None
         self._bin_log = None
@@ -164,6 +192,11 @@ class Simulation:
         except OSError as exc:
             raise RunError(f"output directory {self.output_dir}: not writable ({exc.strerror or exc})") from None
         (self.output_dir / "used_parameters.yml").write_text(dump_parameters(self.params))
+        if self._resume_state is not None:
+            # continue the logs: drop what was written after the restart point (it will be written again)
+            self._step_log = self._truncated_log("timesteps.txt")
+            self._bin_log = self._truncated_log("timebins.txt")
+            return
         self._step_log = open(self.output_dir / "timesteps.txt", "w")
         self._bin_log = open(self.output_dir / "timebins.txt", "w")
         self._bin_log.write("# step time  then bin:active_count for each occupied time bin (step = 2**bin ticks)\n")
@@ -303,7 +336,7 @@ class Simulation:
                 ok = np.isfinite(arr) if arr.ndim == 1 else np.all(np.isfinite(arr), axis=1)
                 if not np.all(ok):
                     bad = active[kind][np.flatnonzero(~ok)[0]]
-                    raise RunError(f"non-finite {name} for {kind} particle ID {ps.ids[bad]} at step "
+                    raise NonFiniteError(f"non-finite {name} for {kind} particle ID {ps.ids[bad]} at step "
                                    f"{self.step_count} ({self.clock.describe(self.timeline.time(self.timeline.ti_current))})")
 
     def _criterion_steps(self, kind: str, idx: np.ndarray) -> np.ndarray:
@@ -547,6 +580,7 @@ class Simulation:
         self.particle_updates += n_active
         self.phase_time["kick_drift"] += _time.perf_counter() - t0
         full_sync = all(active[k].size == ps.n for k, ps in self.particles.items())
+        self._synchronised = full_sync
         energies = (np.nan, np.nan, np.nan)
         if full_sync:
             energies = self._energy(epot)
@@ -586,23 +620,199 @@ class Simulation:
             log.info("step %6d  %s  dt = %.3e  active = %d [bin:n %s]  dE/E = %+.2e  wall = %.1f s  "
                      "eta = %.1f s", self.step_count, self.clock.describe(t), dt, n_active, per_bin, de, wall, eta)
 
-    def run(self) -> RunSummary:
-        """Run to the end time; returns a :class:`RunSummary`."""
+    # -- restarts -------------------------------------------------------------------------------------
+    def _restart_state(self) -> dict:
+        """Everything besides the particle arrays that the next step needs (JSON-friendly)."""
+        tl = self.timeline
+        return {
+            "ti_current": int(tl.ti_current),
+            "timeline": [tl.t_begin, tl.t_end, int(tl.max_level), int(tl.max_bin)],
+            "step_count": int(self.step_count),
+            "snapshot_count": int(self.snapshot_count),
+            "snapshots": [str(p) for p in self.snapshots],
+            "pending_outputs": [float(t) for t in self._pending_outputs],
+            "energy_initial": float(self.energy_initial),
+            "energy_last": float(self.energy_last),
+            "woken_total": int(self.woken_total),
+            "particle_updates": int(self.particle_updates),
+            "li_integral": float(self._li_integral),
+            "li_last": None if self._li_last is None else [float(x) for x in self._li_last],
+            "phase_time": {k: float(v) for k, v in self.phase_time.items()},
+            "kinds": list(self.particles),
+            # no random streams in the integration yet; star formation / feedback will store theirs here
+            "rng": None,
+        }
+
+    def _capture(self) -> tuple[dict, dict]:
+        """A copy of the restart data of the current state (kept as the last good state)."""
+        parts = {k: {n: a.copy() for n, a in particle_arrays_for_restart(ps).items()}
+                 for k, ps in self.particles.items()}
+        return parts, self._restart_state()
+
+    def write_restart(self, particles: dict | None = None, state: dict | None = None) -> Path:
+        """Write a restart file of the current state (or of a captured one) and return its path."""
+        t0 = _time.perf_counter()
+        if particles is None:
+            particles = {k: particle_arrays_for_restart(ps) for k, ps in self.particles.items()}
+            state = self._restart_state()
+        try:
+            path = write_restart(self.restart_dir, state["step_count"], particles, state,
+                                 dump_parameters(self.params), __version__, self.params.Restarts.keep)
+        except RestartError as exc:
+            raise RunError(str(exc)) from None
+        self.restart_files.append(path)
+        self.phase_time["io"] += _time.perf_counter() - t0
+        log.info("restart file %s (step %d)", path, state["step_count"])
+        return path
+
+    def _load_restart(self) -> dict[str, ParticleSet]:
+        try:
+            path, (parts, state, yaml_text, version) = latest_restart(self.restart_dir)
+        except RestartError as exc:
+            raise RunError(str(exc)) from None
+        self._check_restart_parameters(yaml_text, path)
+        if version != __version__:
+            log.warning("restart file %s was written by eunha %s, this is %s", path, version, __version__)
+        self._resume_state = state
+        self.resumed_from = path
+        try:
+            return {k: particles_from_restart(k, arrays) for k, arrays in parts.items()}
+        except RestartError as exc:
+            raise RunError(str(exc)) from None
+
+    def _check_restart_parameters(self, yaml_text: str, path: Path) -> None:
+        """Refuse a restart whose particles or timeline were made with other parameters; log other changes."""
+        import yaml
+
+        old = yaml.safe_load(yaml_text) or {}
+        new = self.params.model_dump(mode="json")
+
+        def get(d, key):
+            for part in key.split("."):
+                d = d.get(part, {}) if isinstance(d, dict) else None
+            return d
+
+        for key in RESTART_FIXED_KEYS:
+            a, b = get(old, key), get(new, key)
+            if key == "InitialConditions" and isinstance(a, dict) and isinstance(b, dict):
+                a = {k: v for k, v in a.items() if not k.endswith(("path", "file"))}
+                b = {k: v for k, v in b.items() if not k.endswith(("path", "file"))}
+            if a != b:
+                raise RunError(f"restart file {path} was written with {key} = {a}, the parameter file has {b}: "
+                               f"a run continues only with the same particles and timeline")
+        changed = [sec for sec in new if old.get(sec) != new[sec] and sec not in ("Run", "Units", "Cosmology",
+                                                                                  "InitialConditions")]
+        if changed:
+            log.warning("restart: parameters changed since the restart file in sections %s (results will differ "
+                        "from an uninterrupted run)", ", ".join(changed))
+
+    def _apply_restart_state(self, st: dict) -> None:
+        tl = self.timeline
+        if [tl.t_begin, tl.t_end, int(tl.max_level), int(tl.max_bin)] != list(st["timeline"]):
+            raise RunError(f"restart: the timeline {st['timeline']} differs from this run's")
+        if list(self.particles) != list(st["kinds"]):
+            raise RunError(f"restart: particle types {st['kinds']} differ from the restart file's")
+        tl.ti_current = np.int64(st["ti_current"])
+        self.step_count = int(st["step_count"])
+        self.snapshot_count = int(st["snapshot_count"])
+        self.snapshots = [Path(p) for p in st["snapshots"]]
+        t_now = tl.time(tl.ti_current)
+        tol = 1e-12 * (tl.t_end - tl.t_begin)
+        # output times from the (possibly edited) parameter file, those still ahead
+        self._pending_outputs = [t for t in self._pending_outputs if t > t_now + tol]
+        self.energy_initial = st["energy_initial"]
+        self.energy_last = st["energy_last"]
+        self.woken_total = int(st["woken_total"])
+        self.particle_updates = int(st["particle_updates"])
+        self._li_integral = st["li_integral"]
+        self._li_last = None if st["li_last"] is None else tuple(st["li_last"])
+        self.phase_time.update(st["phase_time"])
+
+    def _truncated_log(self, name: str):
+        """Open a log for appending after dropping its lines of steps after the restart point."""
+        path = self.output_dir / name
+        keep = []
+        if path.exists():
+            for line in path.read_text().splitlines(keepends=True):
+                if line.startswith("#"):
+                    keep.append(line)
+                    continue
+                try:
+                    if int(line.split()[0]) <= self.step_count:
+                        keep.append(line)
+                except (ValueError, IndexError):
+                    continue
+        path.write_text("".join(keep))
+        return open(path, "a")
+
+    def _install_signal_handlers(self) -> dict:
+        """SIGTERM / SIGINT: finish the current step, write a restart file, stop (Restarts.on_signal)."""
+        rs = self.params.Restarts
+        if not (rs.enabled and rs.on_signal) or threading.current_thread() is not threading.main_thread():
+            return {}
+        old = {}
+
+        def handler(signum, frame):
+            name = signal.Signals(signum).name
+            self._signal = name
+            for sig, h in old.items():  # a second signal acts as usual
+                signal.signal(sig, h)
+            log.warning("%s received: finishing the step, then writing a restart file", name)
+
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            old[sig] = signal.signal(sig, handler)
+        return old
+
+    def run(self, stop_after_steps: int | None = None) -> RunSummary:
+        """Run to the end time (or until a signal / ``stop_after_steps``, after writing a restart file).
+
+        Restart files are written every ``Restarts.interval_wall_minutes`` of wall time, when SIGTERM or SIGINT
+        arrives (``Restarts.on_signal``), and, if a NaN or inf appears, for the last good state (the last step
+        at which all particles were synchronised) before the run stops with :class:`NonFiniteError`.
+        """
+        rs = self.params.Restarts
         self._wall_start = _time.perf_counter()
         self._prepare_output_dir()
+        handlers = self._install_signal_handlers()
         try:
             counts = ", ".join(f"{ps.n} {k}" for k, ps in self.particles.items())
             log.info("run %s: %s particles, %dD, %s -> %s, output in %s", self.params.Run.name, counts,
                      self.ndim, self.clock.describe(self.timeline.t_begin), self.clock.describe(self.timeline.t_end),
                      self.output_dir)
-            self.initialise()
+            if self._resume_state is None:
+                self.initialise()
+                self._synchronised = True
+            else:
+                self._synchronised = False
+                log.info("continuing from %s at step %d (%s)", self.resumed_from, self.step_count,
+                         self.clock.describe(self.timeline.time(self.timeline.ti_current)))
+            last_restart = _time.perf_counter()
             max_steps = self.params.TimeIntegration.max_steps
             while not self.timeline.done():
                 if self.step_count >= max_steps:
                     raise RunError(f"TimeIntegration.max_steps = {max_steps} reached at "
                                    f"{self.clock.describe(self.timeline.time(self.timeline.ti_current))}")
-                self.step()
+                if rs.enabled and (self._last_good is None or self._synchronised):
+                    self._last_good = self._capture()
+                try:
+                    self.step()
+                except NonFiniteError as exc:
+                    if self._last_good is None:
+                        raise
+                    path = self.write_restart(*self._last_good)
+                    raise NonFiniteError(f"{exc}; restart file of the last good state (step "
+                                         f"{self._last_good[1]['step_count']}) written: {path}") from None
+                if self._signal or (stop_after_steps is not None and self.step_count >= stop_after_steps):
+                    self.stopped_by = self._signal or "stop_after_steps"
+                    if rs.enabled and not self.timeline.done():
+                        self.write_restart()
+                    break
+                if rs.enabled and _time.perf_counter() - last_restart > 60.0 * rs.interval_wall_minutes:
+                    self.write_restart()
+                    last_restart = _time.perf_counter()
         finally:
+            for sig, h in handlers.items():
+                signal.signal(sig, h)
             if self._step_log is not None:
                 self._step_log.close()
                 self._bin_log.close()
@@ -610,7 +820,13 @@ class Simulation:
         summary = RunSummary(self.step_count, wall, list(self.snapshots), self.energy_initial,
                              self.energy_last, self.output_dir,
                              extra={"particle_updates": self.particle_updates, "woken": self.woken_total,
-                                    "phase_time": dict(self.phase_time)})
+                                    "phase_time": dict(self.phase_time), "stopped_by": self.stopped_by,
+                                    "restart_files": list(self.restart_files)})
+        if self.stopped_by:
+            log.warning("stopped (%s) at step %d, %s%s", self.stopped_by, self.step_count,
+                        self.clock.describe(self.timeline.time(self.timeline.ti_current)),
+                        f"; restart file {self.restart_files[-1]}" if self.restart_files else "")
+            return summary
         log.info("done: %d steps, %d particle updates in %.1f s, energy error %.2e, %d snapshots", summary.steps,
                  self.particle_updates, wall, summary.energy_relative_error, len(summary.snapshots))
         return summary
