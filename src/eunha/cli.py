@@ -3,6 +3,8 @@
     eunha run PARAMS.yml [--output-dir DIR] [-P Section:key=value ...] [--restart] [--quiet] [--debug]
     eunha check PARAMS.yml [-P ...]          validate and print the resolved parameters; runs nothing
     eunha params --template                  print a documented template generated from the schema
+    eunha ics PARAMS.yml [-o ICS.hdf5] [--plot PNG] [--gadget-velocities]
+                                             write cosmological initial conditions (eunha.ics.cosmological)
     eunha glass OUTPUT.hdf5 --particles-per-side N [--seed S] [--plot PNG]
                                              glass pre-initial conditions (eunha.ics.glass)
     eunha analyse power SNAPSHOT [--grid N] [--assignment cic|tsc] [--species all,dm,gas] [--plot PNG]
@@ -47,7 +49,11 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--template", action="store_true", help="print a documented template")
 
     from .analysis.power_command import add_power_arguments
+    from .ics.cosmological import add_ics_arguments
     from .ics.glass import add_glass_arguments
+
+    ic = sub.add_parser("ics", help="write cosmological initial conditions (CAMB spectra, 2LPT) to a file")
+    add_ics_arguments(ic)
 
     g = sub.add_parser("glass", help="make a glass pre-initial-condition file (White 1994)")
     add_glass_arguments(g)
@@ -98,6 +104,10 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_USAGE
         sys.stdout.write(parameters_template())
         return 0
+    if args.command == "ics":
+        from .ics.cosmological import ics_command
+
+        return _tool(args, ics_command)
     if args.command == "glass":
         from .ics.glass import glass_command
 
