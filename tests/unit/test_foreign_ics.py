@@ -96,12 +96,21 @@ def test_music_style_file_converted_to_internal_units(tmp_path):
     np.testing.assert_array_equal(gas.pending_internal_energy, GAS_U)
 
 
-def test_gadget_velocities_off_means_peculiar_velocities(tmp_path):
+def test_gadget_velocities_off_means_internal_velocities(tmp_path, caplog):
     path = tmp_path / "ics.hdf5"
     _music_file(path)
     dm = read_initial_conditions(str(path), _params({"gadget_velocities": False}))["dm"]
-    # p = a v_pec = 0.02 x (100, -50, 3)
-    np.testing.assert_allclose(dm.vel[0], [2.0, -1.0, 0.06], rtol=CONVERSION_RTOL)
+    # the file holds the canonical momentum p (km/s = the internal velocity unit): unchanged
+    np.testing.assert_array_equal(dm.vel, DM_VEL)
+    # a file that declares its convention (eunha.ics.cosmological.write_initial_conditions) is followed ...
+    with h5py.File(path, "a") as f:
+        f["Header"].attrs["VelocityConvention"] = np.bytes_(b"eunha canonical momentum p = a^2 dx/dt")
+    np.testing.assert_array_equal(read_initial_conditions(str(path), _params())["dm"].vel, DM_VEL)
+    # ... unless the parameter file says otherwise (with a warning)
+    with caplog.at_level(logging.WARNING, logger="eunha.ics.from_file"):
+        dm = read_initial_conditions(str(path), _params({"gadget_velocities": True}))["dm"]
+    np.testing.assert_allclose(dm.vel, DM_VEL * A_BEGIN**1.5, rtol=CONVERSION_RTOL)
+    assert "declares canonical-momentum velocities" in caplog.text
 
 
 def test_mass_velocity_energy_and_entropy_factors(tmp_path):

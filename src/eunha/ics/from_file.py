@@ -19,11 +19,20 @@ same h-scaling as the run's ``Units`` (e.g. kpc/h = 3.085678e21 for a run in Mpc
 
 ``null``: the file is in the run's internal units (factors 1).
 
-Velocities (``InitialConditions.gadget_velocities``; null = true in cosmological runs): the internal velocity
-of a cosmological run is the canonical momentum p = a^2 dx/dt = a v_pec (``eunha.cosmology``), a =
-``TimeIntegration.time_begin``.  GADGET files (MUSIC, monofonIC, N-GenIC, and eunha's own cosmological
-snapshots) store v_file = v_pec / sqrt(a), so p = a^(3/2) v_file; with ``gadget_velocities: false`` the file
-stores the peculiar velocity and p = a v_file.  Non-cosmological runs take the velocities as they are.
+Velocities (``InitialConditions.gadget_velocities``): the internal velocity of a cosmological run is the
+canonical momentum p = a^2 dx/dt = a v_pec (``eunha.cosmology``), a = ``TimeIntegration.time_begin``.
+
+* ``true``: the file stores GADGET's v_file = v_pec / sqrt(a) (MUSIC, monofonIC, N-GenIC, eunha's cosmological
+  snapshots), so p = a^(3/2) v_file;
+* ``false``: the file stores the run's own velocity variable (p in cosmological runs), taken as it is (after
+  the unit factor);
+* ``null`` (default): the file's ``Header/VelocityConvention`` decides where present (eunha writes
+  ``"GADGET v_peculiar / sqrt(a) = p / a^(3/2)"`` or ``"eunha canonical momentum p = a^2 dx/dt"``, see
+  :func:`eunha.ics.cosmological.write_initial_conditions`), otherwise ``true`` in cosmological runs (the
+  convention of other codes' files) and ``false`` otherwise.  An explicit setting that contradicts the
+  file's declaration is obeyed with a warning.
+
+Non-cosmological runs take the velocities as they are (a = 1).
 
 Checks: a Header ``BoxSize`` (> 0) that differs from ``Run.box_size`` by more than 1e-6 (relative, after unit
 conversion) is refused in periodic runs; a Header ``Time`` / ``Redshift`` whose scale factor differs from
@@ -119,14 +128,9 @@ def read_initial_conditions(path: str, params: Parameters) -> dict[str, Particle
     gamma = params.Hydro.gamma
     f_entropy = f_l ** (3.0 * gamma - 3.0) * f_m ** (1.0 - gamma) * f_v**2
     cosmological = params.Cosmology.enabled
-    gadget_v = getattr(ic, "gadget_velocities", None)
-    if gadget_v is None:
-        gadget_v = cosmological
+    gadget_v = _velocity_convention(files[0], getattr(ic, "gadget_velocities", None), cosmological)
     a_begin = params.TimeIntegration.time_begin
-    if cosmological:
-        v_factor = f_v * (a_begin**1.5 if gadget_v else a_begin)
-    else:
-        v_factor = f_v
+    v_factor = f_v * a_begin**1.5 if (cosmological and gadget_v) else f_v
     box = np.asarray(params.Run.box_vector())
     ndim = params.Run.dimension
 
@@ -226,6 +230,30 @@ def read_initial_conditions(path: str, params: Parameters) -> dict[str, Particle
     log.info("read initial conditions from %s: %s (units x%.6g length, x%.6g mass, velocity factor %.6g)",
              where0, {k: v.n for k, v in out.items()}, f_l, f_m, v_factor)
     return out
+
+
+def _velocity_convention(fpath: Path, setting: bool | None, cosmological: bool) -> bool:
+    """True if the file's velocities are GADGET's v_pec / sqrt(a) (module docstring)."""
+    declared = None
+    try:
+        with h5py.File(fpath, "r") as f:
+            if "Header" in f and "VelocityConvention" in f["Header"].attrs:
+                text = f["Header"].attrs["VelocityConvention"]
+                text = text.decode() if isinstance(text, bytes) else str(text)
+                if text.startswith("GADGET"):
+                    declared = True
+                elif text.startswith("eunha canonical momentum"):
+                    declared = False
+                else:
+                    log.warning("%s: unknown Header/VelocityConvention %r ignored", fpath, text)
+    except OSError:
+        raise ValueError(f"{fpath}: not a readable HDF5 file") from None
+    if setting is None:
+        return declared if declared is not None else cosmological
+    if declared is not None and declared != setting and cosmological:
+        log.warning("%s: InitialConditions.gadget_velocities is %s but the file declares %s velocities; "
+                    "following the parameter file", fpath, setting, "GADGET" if declared else "canonical-momentum")
+    return setting
 
 
 def _check_header(fpath: Path, hdr: dict, f_l: float, box: np.ndarray, params: Parameters) -> None:

@@ -225,7 +225,10 @@ def write_snapshot(
         hdr.attrs["RunName"] = _attr_value(run_name)
         hdr.attrs["Code"] = _attr_value("eunha")
         hdr.attrs["CodeVersion"] = _attr_value(code_version)
-        if not cosmological:
+        if cosmological:
+            # read back by eunha.ics.from_file (eunha.ics.cosmological writes the same declaration)
+            hdr.attrs["VelocityConvention"] = _attr_value("GADGET v_peculiar / sqrt(a) = p / a^(3/2)")
+        else:
             # pynbody takes the age from Time_GYR (EAGLE's name) when present, else from a cosmology
             hdr.attrs["Time_GYR"] = float(time) * t_unit / _GYR_IN_S
         for k, v in (extra_header or {}).items():
