@@ -177,13 +177,59 @@ def test_kill_during_snapshot_writes(tmp_path, nfiles):
 def test_mixed_multi_file_set_is_refused(tmp_path):
     """What a crash between the renames of a set overwriting an older set would leave: detected, not read."""
     g = {1: {"Masses": SnapshotDataset(np.ones(4)), "ParticleIDs": SnapshotDataset(np.arange(4))}}
-    kw = dict(time=0.0, box=np.ones(3), dimension=3, unit_system=UNITS, parameters={}, files_per_snapshot=2)
+    kw = {"time": 0.0, "box": np.ones(3), "dimension": 3, "unit_system": UNITS, "parameters": {},
+          "files_per_snapshot": 2}
     (tmp_path / "old").mkdir()
     write_snapshot(tmp_path / "old" / "s.hdf5", g, **kw)
     write_snapshot(tmp_path / "s.hdf5", g, **kw)
     os.replace(tmp_path / "old" / "s.1.hdf5", tmp_path / "s.1.hdf5")
     with pytest.raises(SnapshotError, match=r"s\.1\.hdf5: belongs to another snapshot set"):
         read_snapshot(tmp_path / "s.hdf5")
+
+
+def test_crash_between_the_renames_of_a_set_keeps_the_older_set(tmp_path, caplog):
+    """A writer dies after the first of the three renames that replace a set: eunha reads the complete older
+    set (file 0 and the hard-link backups), and the next write restores it before writing the new one."""
+    script = textwrap.dedent("""
+        import os, sys
+        import numpy as np
+        from eunha.io import atomic
+        from eunha.io.snapshot import SnapshotDataset, write_snapshot
+        d = sys.argv[1]
+        def write(k):
+            g = {1: {"Masses": SnapshotDataset(np.full(30, float(k))),
+                     "ParticleIDs": SnapshotDataset(np.arange(30, dtype=np.int64) + k)}}
+            write_snapshot(d + "/snapshot_0005.hdf5", g, time=float(k), box=np.ones(3), dimension=3,
+                           unit_system={"length_in_cm": 1.0, "mass_in_g": 1.0, "velocity_in_cm_per_s": 1.0},
+                           parameters={}, extra_header={"K": k}, files_per_snapshot=3)
+        write(1)
+        real, done = os.replace, []
+        def replace_then_die(a, b):
+            real(a, b)
+            done.append(b)
+            if len(done) == 1:
+                os._exit(3)
+        atomic.os.replace = replace_then_die
+        write(2)
+    """)
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True, timeout=60,
+                          env=env, check=False)
+    assert proc.returncode == 3, proc.stderr.decode()
+    with h5py.File(tmp_path / "snapshot_0005.1.hdf5", "r") as f:
+        assert f["Header"].attrs["K"] == 2  # renamed before the crash: the final names hold a mixed set
+    with h5py.File(tmp_path / "snapshot_0005.0.hdf5", "r") as f:
+        assert f["Header"].attrs["K"] == 1
+    with caplog.at_level("WARNING", logger="eunha.io.snapshot"):
+        snap = read_snapshot(tmp_path / "snapshot_0005.hdf5")
+    assert snap["header"]["K"] == 1 and "incompletely written set" in caplog.text
+    np.testing.assert_array_equal(snap["PartType1"]["Masses"], np.full(30, 1.0))
+    np.testing.assert_array_equal(snap["PartType1"]["ParticleIDs"], np.arange(30) + 1)
+    g = {1: {"Masses": SnapshotDataset(np.full(30, 3.0)), "ParticleIDs": SnapshotDataset(np.arange(30) + 3)}}
+    write_snapshot(tmp_path / "snapshot_0005.hdf5", g, time=3.0, box=np.ones(3), dimension=3, unit_system=UNITS,
+                   parameters={}, extra_header={"K": 3}, files_per_snapshot=3)
+    assert read_snapshot(tmp_path / "snapshot_0005.hdf5")["header"]["K"] == 3
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"snapshot_0005.{i}.hdf5" for i in range(3)]
 
 
 # -- full disk, OS write errors ----------------------------------------------------------------------------
@@ -218,7 +264,8 @@ def test_full_disk_during_restart_write(tmp_path, monkeypatch):
 @pytest.mark.parametrize("nfiles", [1, 2])
 def test_full_disk_at_fsync_of_snapshot(tmp_path, monkeypatch, nfiles):
     g = {0: {"Masses": SnapshotDataset(np.ones(5)), "ParticleIDs": SnapshotDataset(np.arange(5))}}
-    kw = dict(time=0.0, box=np.ones(3), dimension=3, unit_system=UNITS, parameters={}, files_per_snapshot=nfiles)
+    kw = {"time": 0.0, "box": np.ones(3), "dimension": 3, "unit_system": UNITS, "parameters": {},
+          "files_per_snapshot": nfiles}
     names = write_snapshot(tmp_path / "snapshot_0001.hdf5", g, **kw)
     before = {p: p.read_bytes() for p in names}
     calls = {"n": 0}
@@ -253,7 +300,8 @@ def test_file_size_limit_is_a_clear_error(tmp_path):
         except RestartError as exc:
             print(exc)
     """)
-    proc = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([sys.executable, "-c", script, str(tmp_path)], capture_output=True, text=True, timeout=60,
+                          check=False)
     assert proc.returncode == 0, proc.stderr
     assert "restart_00000002.hdf5: cannot write restart file: File too large" in proc.stdout
     assert [p.name for p in tmp_path.iterdir()] == ["restart_00000001.hdf5"]

@@ -78,7 +78,7 @@ def test_multi_file_layout_and_round_trip(tmp_path):
 
 def test_cosmological_header_and_unit_attributes(tmp_path):
     a = 0.25
-    (path,), (gas, _, rho, _, entropy) = _write(tmp_path / "s.hdf5", 1, a=a, h_scaled=True)
+    (path,), (_, _, rho, _, entropy) = _write(tmp_path / "s.hdf5", 1, a=a, h_scaled=True)
     with h5py.File(path, "r") as f:
         hdr = f["Header"].attrs
         assert hdr["Time"] == a and hdr["Redshift"] == pytest.approx(3.0, rel=1e-15)
@@ -125,7 +125,7 @@ def test_yt_loads_multi_file_cosmological_snapshot(tmp_path):
     yt = pytest.importorskip("yt")
     yt.set_log_level(40)
     a = 0.5
-    names, (gas, dm, rho, _, _) = _write(tmp_path / "snapshot_0001.hdf5", 3, a=a, h_scaled=True)
+    names, (_, _, rho, _, _) = _write(tmp_path / "snapshot_0001.hdf5", 3, a=a, h_scaled=True)
     ds = yt.load(str(names[0]))
     assert ds.cosmological_simulation and ds.current_redshift == pytest.approx(1.0, rel=1e-14)
     assert ds.hubble_constant == 0.7 and ds.omega_matter == 0.3
@@ -138,7 +138,7 @@ def test_yt_loads_multi_file_cosmological_snapshot(tmp_path):
 def test_pynbody_loads_multi_file_cosmological_snapshot(tmp_path):
     pynbody = pytest.importorskip("pynbody")
     a = 0.5
-    names, (gas, dm, rho, _, _) = _write(tmp_path / "snapshot_0001.hdf5", 3, a=a, h_scaled=True)
+    _, (gas, _, rho, _, _) = _write(tmp_path / "snapshot_0001.hdf5", 3, a=a, h_scaled=True)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         s = pynbody.load(str(tmp_path / "snapshot_0001"))  # pynbody's name for the whole set

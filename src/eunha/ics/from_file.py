@@ -55,7 +55,7 @@ import numpy as np
 from ..config.schema import Parameters
 from ..particles import ParticleSet
 
-__all__ = ["read_initial_conditions", "ic_files", "BOX_RTOL", "SCALE_FACTOR_RTOL"]
+__all__ = ["BOX_RTOL", "SCALE_FACTOR_RTOL", "ic_files", "read_initial_conditions"]
 
 log = logging.getLogger(__name__)
 
@@ -76,7 +76,7 @@ def ic_files(path: str | Path) -> list[Path]:
     p = Path(path)
     if not p.exists():
         name = p.name
-        stem = name[:-5] if name.endswith(".hdf5") else name
+        stem = name.removesuffix(".hdf5")
         for cand in (p.with_name(f"{stem}.0.hdf5"), p.with_name(f"{name}.hdf5")):
             if cand.exists():
                 return ic_files(cand)

@@ -19,8 +19,8 @@ import errno
 import logging
 import os
 import re
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import h5py
 
@@ -127,8 +127,8 @@ def write_h5_temporary(
         # h5py reports a failed write a second time when the file is closed (RuntimeError): keep the first
         try:
             f.close()
-        except Exception:
-            pass
+        except (OSError, RuntimeError) as close_exc:
+            log.debug("closing %s after a failed write: %s", tmp, close_exc)
         if isinstance(exc, OSError):
             raise fail(exc) from None
         _unlink_quietly(tmp)

@@ -32,7 +32,6 @@ the file and the OS error named, leaving the existing restart files untouched an
 
 from __future__ import annotations
 
-import base64
 import hashlib
 import json
 import logging
@@ -48,16 +47,16 @@ from ..particles import REGISTRY, ParticleSet
 from .atomic import OutputError, _one_line, atomic_h5_write, remove_stale_temporaries
 
 __all__ = [
-    "RestartError",
     "RESTART_FORMAT",
     "RESTART_FORMAT_VERSION",
-    "restart_name",
-    "list_restarts",
-    "write_restart",
-    "read_restart",
+    "RestartError",
     "latest_restart",
+    "list_restarts",
     "particle_arrays_for_restart",
     "particles_from_restart",
+    "read_restart",
+    "restart_name",
+    "write_restart",
 ]
 
 log = logging.getLogger(__name__)

@@ -36,8 +36,12 @@ Atomicity (:mod:`eunha.io.atomic`): each file is written to a hidden temporary n
 flushed, fsync'ed and renamed onto its final name, so a crash never leaves a half-written file under a final
 name and an earlier file of the same name stays intact until the new one is complete.  A multi-file set is
 written entirely to temporaries first and then renamed, file 0 last; every file of a set carries the same
-``Header/SnapshotSetID``, and :func:`read_snapshot` refuses a set whose files disagree (which only a crash
-during the n renames of a set overwriting an older set of the same name can leave).
+``Header/SnapshotSetID``.  When the set replaces an older set of the same name (a run continued from a restart
+re-writing an output), the older files are first hard-linked to hidden backups ``.<name>.prev-<pid>`` (removed
+after the commit), so that the renames free no data and take microseconds; a crash between them leaves file 0
+and the backups of the older set, from which :func:`read_snapshot` reads the complete older set (with a
+warning) and the next write restores it.  Other readers (yt, pynbody) could see a mixed set only in that
+microsecond window.  :func:`read_snapshot` refuses a set whose files disagree and cannot be completed.
 """
 
 from __future__ import annotations
@@ -54,17 +58,23 @@ import h5py
 import numpy as np
 
 from ..constants import HUBBLE_100_PER_S
-from .atomic import OutputError, commit_temporaries, write_h5_temporary
+from .atomic import (
+    OutputError,
+    commit_temporaries,
+    fsync_directory,
+    remove_stale_temporaries,
+    write_h5_temporary,
+)
 from .atomic import atomic_h5_write as _atomic_h5_write
 
 __all__ = [
     "SnapshotDataset",
-    "write_snapshot",
+    "SnapshotError",
+    "atomic_h5_write",
+    "multi_file_names",
     "read_snapshot",
     "snapshot_files",
-    "atomic_h5_write",
-    "SnapshotError",
-    "multi_file_names",
+    "write_snapshot",
 ]
 
 log = logging.getLogger(__name__)
@@ -114,7 +124,7 @@ def multi_file_names(path: str | os.PathLike, n: int) -> list[Path]:
     path = Path(path)
     if n == 1:
         return [path]
-    stem = path.name[:-5] if path.name.endswith(".hdf5") else path.name
+    stem = path.name.removesuffix(".hdf5")
     return [path.with_name(f"{stem}.{i}.hdf5") for i in range(n)]
 
 
@@ -297,6 +307,8 @@ def write_snapshot(
                 for k, v in ds.extra_attrs.items():
                     d.attrs[k] = _attr_value(v)
 
+    stem = names[0].name[: -len(".0.hdf5")] if nfiles > 1 else names[0].name.removesuffix(".hdf5")
+    remove_stale_temporaries(names[0].parent, re.escape(stem) + r"(\.\d+)?\.hdf5")
     temporaries: list[tuple[Path, Path]] = []
     try:
         for ifile, name in enumerate(names):
@@ -310,12 +322,83 @@ def write_snapshot(
         for tmp, _ in temporaries:
             tmp.unlink(missing_ok=True)
         raise
+    backups = _backup_set(names) if nfiles > 1 else []
     # file 0 last: it names the set (readers start from it)
     commit_temporaries(temporaries[1:] + temporaries[:1], SnapshotError, "snapshot")
+    for b in backups:
+        b.unlink(missing_ok=True)
     if nfiles > 1:
         _remove_surplus_files(names[0], nfiles)
     log.info("wrote snapshot %s (%d file%s, t = %.6g)", path, nfiles, "s" if nfiles > 1 else "", time)
     return names
+
+
+def _set_id(path: Path) -> str | None:
+    """``Header/SnapshotSetID`` of a snapshot file, None if it has none or cannot be read."""
+    try:
+        with h5py.File(path, "r") as f:
+            v = f["Header"].attrs.get("SnapshotSetID")
+    except (OSError, KeyError):
+        return None
+    return v.decode() if isinstance(v, bytes) else (None if v is None else str(v))
+
+
+def _backups_of(final: Path) -> list[Path]:
+    """Hard-link backups ``.<name>.prev-<pid>`` of a file of a multi-file set (see :func:`_backup_set`)."""
+    return sorted(final.parent.glob(f".{_glob_escape(final.name)}.prev-*"))
+
+
+def _member_files(files: list[Path]) -> tuple[list[Path], list[Path]]:
+    """The files that make up file 0's set: ``files[i]`` where its SnapshotSetID matches file 0's, else a
+    backup that does.  Returns (members, indices-without-match as paths)."""
+    id0 = _set_id(files[0])
+    members, missing = [files[0]], []
+    for f in files[1:]:
+        if f.exists() and _set_id(f) == id0:
+            members.append(f)
+            continue
+        for b in _backups_of(f):
+            if _set_id(b) == id0:
+                members.append(b)
+                break
+        else:
+            members.append(f)
+            missing.append(f)
+    return members, missing
+
+
+def _backup_set(names: list[Path]) -> list[Path]:
+    """Before a multi-file set is renamed over an older set of the same name: restore the older set from its
+    backups if an earlier commit was interrupted, then hard-link every existing file to a hidden backup
+    ``.<name>.prev-<pid>``.  The renames then free no data (each is microseconds instead of the milliseconds
+    of unlinking a large file), and a crash between them leaves the older set recoverable: file 0 is renamed
+    last, so it is the older one and :func:`read_snapshot` takes the other files from the backups.  Returns
+    the backups, removed after the commit.  Without hard links (some file systems) no backups are made."""
+    if names[0].exists():
+        members, _ = _member_files(names)
+        for f, m in zip(names, members):
+            if m != f:
+                os.replace(m, f)
+                log.info("restored %s from %s (interrupted snapshot write)", f, m)
+    for f in names:
+        for b in _backups_of(f):
+            b.unlink(missing_ok=True)
+    backups = []
+    for f in names:
+        if not f.exists():
+            continue
+        b = f.with_name(f".{f.name}.prev-{os.getpid()}")
+        try:
+            os.link(f, b)
+        except OSError as exc:
+            log.debug("no hard-link backup of %s (%s): plain renames", f, exc)
+            for made in backups:
+                made.unlink(missing_ok=True)
+            return []
+        backups.append(b)
+    if backups:
+        fsync_directory(names[0].parent)
+    return backups
 
 
 def _remove_surplus_files(file0: Path, nfiles: int) -> None:
@@ -383,7 +466,7 @@ def snapshot_files(path: str | os.PathLike) -> list[Path]:
     path = Path(path)
     if not path.exists():
         name = path.name
-        stem = name[:-5] if name.endswith(".hdf5") else name
+        stem = name.removesuffix(".hdf5")
         for cand in (path.with_name(f"{stem}.0.hdf5"), path.with_name(f"{name}.hdf5")):
             if cand.exists():
                 return snapshot_files(cand)
@@ -434,6 +517,13 @@ def read_snapshot(path: str | os.PathLike) -> dict[str, Any]:
     multi-file set is missing or belongs to another set.
     """
     files = snapshot_files(path)
+    if len(files) > 1:
+        members, _ = _member_files(files)
+        for f, m in zip(files, members):
+            if m != f:
+                log.warning("%s: belongs to a newer, incompletely written set; reading the complete older set "
+                            "(%s)", f, m.name)
+        files = members
     parts = [_read_one(p) for p in files]
     out = parts[0]
     out["files"] = [str(p) for p in files]

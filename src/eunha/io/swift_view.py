@@ -42,10 +42,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .snapshot import SnapshotError, snapshot_files
-from .snapshot import atomic_h5_write
+from .snapshot import SnapshotError, atomic_h5_write, snapshot_files
 
-__all__ = ["write_swift_view", "swift_view_name"]
+__all__ = ["swift_view_name", "write_swift_view"]
 
 log = logging.getLogger(__name__)
 
@@ -59,7 +58,7 @@ def swift_view_name(snapshot: str | os.PathLike) -> Path:
     its multi-file set)."""
     files = snapshot_files(snapshot)
     name = files[0].name
-    stem = name[: -len(".0.hdf5")] if len(files) > 1 else name[: -len(".hdf5")] if name.endswith(".hdf5") else name
+    stem = name[: -len(".0.hdf5")] if len(files) > 1 else name.removesuffix(".hdf5")
     return files[0].with_name(f"{stem}.swift.hdf5")
 
 
