@@ -55,3 +55,44 @@ def test_snapshot_header_is_cosmological(run):
         # velocities follow GADGET: v_pec / sqrt(a); the pancake moves along x only
         v = f["PartType1/Velocities"][...]
         assert np.max(np.abs(v[:, 0])) > 100 * np.max(np.abs(v[:, 1:]))
+
+
+#: cold gas follows the exact solution while the flow still expands physically (a < 0.5 a_c here: measured
+#: gas positions 1.5e-3, velocities 2.1e-3 at a = 0.25)
+GAS_TOLERANCE = 0.01
+#: no viscosity may act before the physical flow converges: the entropy is unchanged to round-off (measured 0;
+#: without the Hubble-flow term of eq. 22 it grows by a factor 2e4 by a = 0.2)
+ENTROPY_TOL = 1e-12
+
+
+def _gas_run(tmp_path, hubble_flow=True, monkeypatch=None):
+    params = load_parameters(EXAMPLE, ["InitialConditions:particles_per_side=[8,32,32]", "Gravity:softening=0.6",
+                                       "InitialConditions:gas=true", "Output:times=[0.2]",
+                                       "TimeIntegration:time_end=0.25", "Output:check_after_run=false"])
+    if not hubble_flow:
+        from eunha.hydro.solver import HydroSolver
+
+        original = HydroSolver.set_frame
+        monkeypatch.setattr(HydroSolver, "set_frame", lambda self, a, H: original(self, a, 0.0))
+    return params, Simulation(params, tmp_path).run()
+
+
+def test_cold_gas_pancake_follows_the_dark_matter_without_viscous_heating(tmp_path):
+    import h5py
+
+    params, summary = _gas_run(tmp_path)
+    for s in summary.snapshots:
+        e = zeldovich_errors(s, params, "gas")
+        assert e["position_max"] < GAS_TOLERANCE and e["velocity_max"] < GAS_TOLERANCE, e
+        with h5py.File(s) as f:
+            A = f["PartType0/Entropy"][...]
+        assert A.max() / A.min() - 1.0 < ENTROPY_TOL
+
+
+def test_without_the_hubble_flow_term_the_viscosity_heats_the_gas(tmp_path, monkeypatch):
+    import h5py
+
+    _, summary = _gas_run(tmp_path, hubble_flow=False, monkeypatch=monkeypatch)
+    with h5py.File(summary.snapshots[0]) as f:
+        A = f["PartType0/Entropy"][...]
+    assert A.max() / A.min() - 1.0 > 1.0  # the test above can fail

@@ -10,14 +10,14 @@ from __future__ import annotations
 import h5py
 import numpy as np
 
-from ..ics.problems.zeldovich import _lattice, lattice_counts, zeldovich_exact
+from ..ics.problems.zeldovich import _lattice, gas_lattice, lattice_counts, zeldovich_exact
 
 __all__ = ["zeldovich_errors", "plot_zeldovich"]
 
 
-def _load(path):
+def _load(path, group="PartType1"):
     with h5py.File(path, "r") as f:
-        g = f["PartType1"]
+        g = f[group]
         ids = g["ParticleIDs"][...]
         order = np.argsort(ids)
         pos = g["Coordinates"][...][order]
@@ -26,8 +26,10 @@ def _load(path):
     return a, pos, vel
 
 
-def zeldovich_errors(snapshot, params) -> dict[str, float]:
+def zeldovich_errors(snapshot, params, species: str = "dm") -> dict[str, float]:
     """Position and velocity errors of ``snapshot`` relative to the exact Zel'dovich solution.
+
+    ``species``: ``dm`` (PartType1) or ``gas`` (PartType0, on the half-cell-shifted lattice).
 
     Returns ``a``, ``position_max``, ``position_rms`` (|x - x_exact| / A, periodic minimum image, all three
     components), ``velocity_max``, ``velocity_rms`` (|v_pec - v_exact| / (a H f1 A)), ``n``.
@@ -35,10 +37,11 @@ def zeldovich_errors(snapshot, params) -> dict[str, float]:
     ic = params.InitialConditions
     cosmo = params.Cosmology.model()
     box = float(params.Run.box_vector()[0])
-    a, pos, vel = _load(snapshot)
+    a, pos, vel = _load(snapshot, "PartType0" if species == "gas" else "PartType1")
     if a >= ic.a_crossing:
         raise ValueError(f"{snapshot}: a = {a} is past shell crossing (a_c = {ic.a_crossing}); no exact solution")
-    q = _lattice(lattice_counts(ic.particles_per_side), box)
+    counts = lattice_counts(ic.particles_per_side)
+    q = gas_lattice(counts, box) if species == "gas" else _lattice(counts, box)
     hubble = cosmo.hubble_internal(a, params.Units, params.Cosmology.h_scaled_units)
     x_exact, p_exact, amp = zeldovich_exact(q, a, ic.a_crossing, box, cosmo, hubble)
     d = pos - x_exact

@@ -248,6 +248,13 @@ class ZeldovichICs(_Section):
         32, description="Lattice size: one number, or [nx, ny, nz] (the wave runs along x)."
     )
     a_crossing: float = Field(..., gt=0, description="Scale factor at which the first shell crossing happens.")
+    gas: bool = Field(
+        False, description="Also gas particles (Omega_b of the mass) on the lattice offset by half a cell."
+    )
+    gas_temperature_K: float = Field(
+        100.0, gt=0, description="Initial gas temperature (K, mu = 1.22 neutral primordial gas); cold gas "
+        "follows the dark matter until the flow converges physically."
+    )
 
     @field_validator("particles_per_side")
     @classmethod

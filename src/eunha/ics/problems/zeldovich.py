@@ -13,6 +13,9 @@ side, which does not change before crossing), so positions and velocities at any
 :func:`zeldovich_exact` gives them and :mod:`eunha.analysis.zeldovich_check` compares a run's snapshot with it.
 
 Masses: the box holds the mean matter density Omega_m rho_crit, rho_crit = 3 H0^2 / (8 pi G) (internal units).
+With ``gas: true`` a fraction Omega_b / Omega_m of it is in gas particles on the lattice shifted by half a cell
+(the same exact solution applies to each gas particle from its own q while pressure is negligible), with a
+uniform entropy for ``gas_temperature_K`` at the mean density.  Ids: dark matter 1..N, gas N+1..2N.
 """
 
 from __future__ import annotations
@@ -24,8 +27,9 @@ import numpy as np
 from ...config.schema import Parameters
 from ...particles import ParticleSet
 from .nbody import gravitational_constant
+from .sedov import specific_energy_from_temperature
 
-__all__ = ["make_zeldovich", "zeldovich_exact", "lattice_counts"]
+__all__ = ["make_zeldovich", "zeldovich_exact", "lattice_counts", "gas_lattice"]
 
 
 def lattice_counts(particles_per_side) -> tuple[int, int, int]:
@@ -87,6 +91,29 @@ def make_zeldovich(params: Parameters) -> dict[str, ParticleSet]:
     G = gravitational_constant(params)
     rho_mean = cosmo.Omega_m * 3.0 * H0 * H0 / (8.0 * math.pi * G)
     n = q.shape[0]
-    mass = np.full(n, rho_mean * box**3 / n)
+    f_gas = cosmo.Omega_b / cosmo.Omega_m if ic.gas else 0.0
+    mass = np.full(n, (1.0 - f_gas) * rho_mean * box**3 / n)
     ids = np.arange(1, n + 1, dtype=np.int64)
-    return {"dm": ParticleSet.from_arrays("dm", pos=x, vel=p, mass=mass, ids=ids)}
+    out = {"dm": ParticleSet.from_arrays("dm", pos=x, vel=p, mass=mass, ids=ids)}
+    if ic.gas:
+        qg = gas_lattice(counts, box)
+        xg, pg, _ = zeldovich_exact(qg, a0, ic.a_crossing, box, cosmo, hubble)
+        gas = ParticleSet.from_arrays("gas", pos=xg, vel=pg, mass=np.full(n, f_gas * rho_mean * box**3 / n),
+                                      ids=ids + n)
+        # uniform entropy of gas at the mean physical baryon density and the given temperature
+        g = params.Hydro.gamma
+        u = specific_energy_from_temperature(ic.gas_temperature_K, NEUTRAL_MU, g, params.Units)
+        rho_phys = f_gas * rho_mean / a0**3
+        gas.set("entropy", (g - 1.0) * u / rho_phys ** (g - 1.0))
+        out["gas"] = gas
+    return out
+
+
+#: mean molecular weight of neutral primordial gas (X = 0.76)
+NEUTRAL_MU = 4.0 / (1.0 + 3.0 * 0.76)
+
+
+def gas_lattice(counts, box: float) -> np.ndarray:
+    """Lagrangian positions of the gas: the dark-matter lattice shifted by half a cell along every axis."""
+    q = _lattice(counts, box)
+    return np.mod(q + 0.5 * box / np.asarray(counts, dtype=np.float64), box)
