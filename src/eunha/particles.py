@@ -72,6 +72,8 @@ _COMMON = (
     FieldSpec("acc", np.float64, 3, None, _ACC, 0.0,
               "Gravitational (+ external) acceleration at the last force computation; comoving -grad_x phi_c in "
               "cosmological runs"),
+    FieldSpec("acc_pm", np.float64, 3, None, _ACC, 0.0,
+              "Long-range (PM) gravitational acceleration of TreePM runs with a long-range step (else 0)"),
     FieldSpec("time_bin", np.int8, 1, None, _NONE, 0.0, "Step length in ticks is 2**time_bin (timeline.py)"),
     FieldSpec("ti_begin", np.int64, 1, None, _NONE, 0.0, "Integer time of the start of the current step"),
     FieldSpec("ti_end", np.int64, 1, None, _NONE, 0.0,

@@ -41,6 +41,7 @@ from .integrator import drift_positions, wrap_periodic
 from .io.restart import (
     RestartError, latest_restart, particle_arrays_for_restart, particles_from_restart, write_restart,
 )
+from .io.atomic import ensure_writable_directory
 from .io.snapshot import write_snapshot
 from .io.snapshot_fields import gas_datasets, nbody_datasets
 from .particles import PART_TYPE, ParticleSet
@@ -142,6 +143,10 @@ class Simulation:
             self.gravity = GravitySolver(params, self.box if self.periodic else None)
             if params.Gravity.enabled and params.Gravity.softening == 0 and params.Gravity.eta_velocity > 0:
                 raise RunError("Gravity.eta_velocity needs Gravity.softening > 0 (dt = eta eps / |v|)")
+        #: TreePM with a long-range step: PM force and kicks only every 2**max_bin ticks (all synchronised)
+        self._pm_split = self.gravity is not None and self.gravity.split_long_range
+        self._pm_ticks = np.int64(1) << np.int64(self.timeline.max_bin)
+        self._pm_begin = np.int64(0)
         if self.gas is None and self.gravity is None:
             raise RunError("nothing to compute: no gas particles, Gravity.enabled is false and no external potential")
         self.step_count = 0
@@ -183,14 +188,23 @@ class Simulation:
             ps.pos[:, self.ndim:] = 0.0
             ps.vel[:, self.ndim:] = 0.0
 
+    def _bytes_per_output(self, restart: bool) -> int:
+        """Size of one snapshot (restart: one restart file) of this run, from the field registry."""
+        total = 0
+        for ps in self.particles.values():
+            per = sum(np.dtype(f.dtype).itemsize * f.ncomp for f in ps.fields
+                      if (f.restart if restart else f.snapshot_name is not None))
+            total += per * ps.n
+        return int(total * 1.05) + 65536
+
     def _prepare_output_dir(self) -> None:
-        try:
-            self.output_dir.mkdir(parents=True, exist_ok=True)
-            probe = self.output_dir / f".write-test-{os.getpid()}"
-            probe.write_bytes(b"eunha")
-            probe.unlink()
-        except OSError as exc:
-            raise RunError(f"output directory {self.output_dir}: not writable ({exc.strerror or exc})") from None
+        """The output (and restart) directory exists, is writable and has room for one more output; the
+        check happens before any work (eunha.io.atomic.ensure_writable_directory)."""
+        ensure_writable_directory(self.output_dir, needed_bytes=self._bytes_per_output(False), error=RunError,
+                                  what="output")
+        if self.params.Restarts.enabled:
+            ensure_writable_directory(self.restart_dir, needed_bytes=self._bytes_per_output(True), error=RunError,
+                                      what="restart")
         (self.output_dir / "used_parameters.yml").write_text(dump_parameters(self.params))
         if self._resume_state is not None:
             # continue the logs: drop what was written after the restart point (it will be written again)
@@ -221,13 +235,43 @@ class Simulation:
         return kind == "gas" and self.hydro is not None
 
     def _predict_velocity(self, ps: ParticleSet, t: float) -> np.ndarray:
-        """vel at ``t`` from the half-step value: + acc gravkick(t_mid, t) + acc_hydro hydrokick(t_mid, t)."""
+        """vel at ``t`` from the half-step value: + acc gravkick(t_mid, t) + acc_hydro hydrokick(t_mid, t)
+        (+ acc_pm gravkick(t_mid_PM, t) with a long-range step)."""
         t_mid = self._t_mid(ps)
         t_arr = np.full(ps.n, t)
         out = ps.vel + ps.acc * np.asarray(self.clock.gravkick(t_mid, t_arr))[:, None]
         if self._has_hydro(ps.kind):
             out += ps.acc_hydro * np.asarray(self.clock.hydrokick(t_mid, t_arr))[:, None]
+        if self._pm_split:
+            out += self._pm_prediction(ps, t)
         return out
+
+    def _pm_mid(self) -> float:
+        """Middle of the current long-range step."""
+        return float(self._tau(self._pm_begin + self._pm_ticks // 2))
+
+    def _pm_prediction(self, ps: ParticleSet, t: float) -> np.ndarray:
+        return ps.acc_pm * self.clock.gravkick(self._pm_mid(), t)
+
+    def _is_pm_sync(self) -> bool:
+        return bool(self.timeline.ti_current % self._pm_ticks == 0)
+
+    def _pm_kick(self, which: str) -> None:
+        """Half kick of every particle with the long-range acceleration: ``second`` closes the long-range step
+        that ends now, ``first`` opens the one that starts now (GADGET-2's long-range step)."""
+        t = self.timeline.time(self.timeline.ti_current)
+        if which == "first":
+            self._pm_begin = np.int64(self.timeline.ti_current)
+            f = self.clock.gravkick(t, self._pm_mid())
+        else:
+            f = self.clock.gravkick(self._pm_mid(), t)
+        for ps in self.particles.values():
+            ps.vel += ps.acc_pm * f
+
+    def _full_sync(self, active) -> bool:
+        """All particles active with full-step velocities (with a long-range step: only at its ends)."""
+        return all(active[k].size == ps.n for k, ps in self.particles.items()) and (
+            not self._pm_split or self._is_pm_sync())
 
     def _predict_entropy(self, t: float) -> np.ndarray:
         gas = self.gas
@@ -311,7 +355,15 @@ class Simulation:
         eps_max = self.params.Gravity.softening_max_physical
         if self.comoving and eps_max is not None:
             self.gravity.softening = min(self.params.Gravity.softening, eps_max / a)
-        epot = self.gravity.accelerate(self.particles, active, want_potential)
+        if self._pm_split:
+            epot = self.gravity.accelerate(self.particles, active, want_potential, components="short")
+            if self._is_pm_sync():
+                for ps in self.particles.values():
+                    ps.acc_pm[:] = 0.0
+                epot += self.gravity.accelerate(self.particles, self._all_active(), want_potential,
+                                                components="long", field="acc_pm")
+        else:
+            epot = self.gravity.accelerate(self.particles, active, want_potential)
         self.phase_time["gravity"] += _time.perf_counter() - t0
         return epot / a
 
@@ -323,14 +375,15 @@ class Simulation:
             self._hydro_update(t, vel_pred["gas"], entropy_pred, active["gas"])
         epot = np.nan
         if self.gravity is not None:
-            full = all(active[k].size == ps.n for k, ps in self.particles.items())
-            epot = self._gravity_update(t, active, want_potential=full)
+            epot = self._gravity_update(t, active, want_potential=self._full_sync(active))
         self._check_finite(active)
         return epot
 
     def _check_finite(self, active) -> None:
         for kind, ps in self.particles.items():
             names = ("acc", "acc_hydro", "dentropy_dt", "rho", "h") if self._has_hydro(kind) else ("acc",)
+            if self._pm_split:
+                names = names + ("acc_pm",)
             for name in names:
                 arr = ps.data[name][active[kind]]
                 ok = np.isfinite(arr) if arr.ndim == 1 else np.all(np.isfinite(arr), axis=1)
@@ -355,7 +408,7 @@ class Simulation:
         g = self.params.Gravity
         if (g.enabled or g.external) and g.softening > 0:
             eps = (self.gravity.softening if self.gravity is not None else g.softening) * a
-            acc = ps.acc[idx] / a**2
+            acc = (ps.acc[idx] + ps.acc_pm[idx]) / a**2
             if self._has_hydro(kind):
                 acc = acc + ps.acc_hydro[idx] * a ** (2.0 - 3.0 * self.params.Hydro.gamma)
             amag = np.sqrt(np.sum(acc**2, axis=1))
@@ -474,7 +527,7 @@ class Simulation:
             vel = st["vel"] / a**1.5 if self.comoving else st["vel"]
             if self._has_hydro(kind):
                 groups[PART_TYPE[kind]] = gas_datasets(ps, st["pos"], vel, st["entropy"], st["rho"],
-                                                       st["h"], self.params.Hydro.gamma)
+                                                       st["h"], self.params.Hydro.gamma, scale_factor=a)
             else:
                 groups[PART_TYPE[kind]] = nbody_datasets(ps, st["pos"], vel)
         write_snapshot(
@@ -482,6 +535,8 @@ class Simulation:
             unit_system=self.params.Units.model_dump(), parameters=flatten_parameters(self.params),
             redshift=(1.0 / a - 1.0) if self.comoving else 0.0, cosmology=cosmo, run_name=self.params.Run.name,
             code_version=__version__, extra_header={"Step": np.int64(self.step_count)},
+            files_per_snapshot=self.params.Output.files_per_snapshot,
+            h_scaled_units=self.comoving and self.params.Cosmology.h_scaled_units,
         )
         self.snapshot_count += 1
         self.snapshots.append(path)
@@ -501,7 +556,8 @@ class Simulation:
                     wrap_periodic(pos, self.box, self.ndim)
             vel = self._predict_velocity(ps, t_out)
             if exact is not None:
-                vel[exact[kind]] = ps.vel[exact[kind]]
+                ex = exact[kind]
+                vel[ex] = ps.vel[ex] + (self._pm_prediction(ps, t_out)[ex] if self._pm_split else 0.0)
             st = {"pos": pos, "vel": vel}
             if self._has_hydro(kind):
                 entropy = self._predict_entropy(t_out)
@@ -545,6 +601,8 @@ class Simulation:
             self._write_snapshot(tl.t_begin, self._current_state())
         self._assign_steps(active, tl.ti_current)
         self._kick(active, "first")
+        if self._pm_split:
+            self._pm_kick("first")
 
     def step(self) -> None:
         """One sync point of the timeline."""
@@ -575,11 +633,14 @@ class Simulation:
         epot = self._forces(t_next, active, vel_pred, entropy_pred)
         t0 = _time.perf_counter()
         self._kick(active, "second")
+        pm_sync = self._pm_split and self._is_pm_sync()
+        if pm_sync:
+            self._pm_kick("second")
         self.step_count += 1
         n_active = sum(a.size for a in active.values())
         self.particle_updates += n_active
         self.phase_time["kick_drift"] += _time.perf_counter() - t0
-        full_sync = all(active[k].size == ps.n for k, ps in self.particles.items())
+        full_sync = self._full_sync(active)
         self._synchronised = full_sync
         energies = (np.nan, np.nan, np.nan)
         if full_sync:
@@ -593,6 +654,8 @@ class Simulation:
             self._assign_steps(active, ti_next)
             t0 = _time.perf_counter()
             self._kick(active, "first")
+            if pm_sync:
+                self._pm_kick("first")
             self.phase_time["kick_drift"] += _time.perf_counter() - t0
         bins = np.concatenate([ps.time_bin[active[k]] for k, ps in self.particles.items()]).astype(np.int64)
         self._log_step(t_next, t_next - t_now, n_active, energies, np.bincount(bins) if bins.size else None)
@@ -713,6 +776,7 @@ class Simulation:
         if list(self.particles) != list(st["kinds"]):
             raise RunError(f"restart: particle types {st['kinds']} differ from the restart file's")
         tl.ti_current = np.int64(st["ti_current"])
+        self._pm_begin = (tl.ti_current // self._pm_ticks) * self._pm_ticks
         self.step_count = int(st["step_count"])
         self.snapshot_count = int(st["snapshot_count"])
         self.snapshots = [Path(p) for p in st["snapshots"]]

@@ -339,9 +339,6 @@ def test_write_read_round_trip(tmp_path, table):
             assert np.array_equal(f[group]["Coordinates"][...], parts[kind].pos)
 
 
-@pytest.mark.xfail(reason="eunha.ics.from_file does not yet honour Header/VelocityConvention (it converts "
-                          "every cosmological file's velocities from GADGET's v/sqrt(a)); remove when it does",
-                   strict=False)
 def test_reader_honours_velocity_convention(tmp_path, table):
     p = _file(table, N=8)
     path = tmp_path / "ics_p.hdf5"

@@ -402,6 +402,12 @@ class GravitySection(_Section):
         1.25, ge=0.5, le=8.0,
         description="TreePM split scale r_s in PM cells (GADGET's ASMTH); larger is more accurate and slower.",
     )
+    long_range_step: bool = Field(
+        True,
+        description="TreePM: the long-range PM force is computed and kicked only on the largest step (every "
+        "TimeIntegration.max_step, all particles synchronised), the short-range tree force on each particle's own "
+        "step (GADGET-2); false: PM for the active particles at every step.",
+    )
     pm_cutoff: float = Field(
         4.5, ge=2.0, le=10.0,
         description="Short-range cut-off r_cut in units of r_s (GADGET's RCUT): the short-range force neglected "

@@ -13,6 +13,7 @@ import numpy as np
 from ..ics.problems.nbody import gravitational_constant
 from ..parallel import threads_for
 from . import accelerations, accelerations_and_potential, external_accelerations, external_potential
+from .treepm import evaluate
 
 __all__ = ["GravitySolver"]
 
@@ -36,14 +37,25 @@ class GravitySolver:
         self.pm_grid = g.pm_grid
         self.r_s_cells = g.pm_smoothing_cells
         self.r_cut_rs = g.pm_cutoff
+        self.long_range_step = g.long_range_step
         self.box_size = None if box is None else float(box[0])
         self.external = [
             {"type": e.type, "mass": e.mass, "scale_length": e.scale_length, "center": tuple(e.centre)}
             for e in g.external
         ]
 
-    def accelerate(self, particles: dict, active: dict, want_potential: bool) -> float:
-        """Add g to ``acc`` of the active particles of every type; E_pot when ``want_potential``."""
+    @property
+    def split_long_range(self) -> bool:
+        """TreePM whose long-range (PM) part gets its own step (``Gravity.long_range_step``)."""
+        return self.enabled and self.box_size is not None and self.long_range_step
+
+    def accelerate(self, particles: dict, active: dict, want_potential: bool, components: str = "all",
+                   field: str = "acc") -> float:
+        """Add g to ``field`` of the active particles of every type; E_pot when ``want_potential``.
+
+        ``components``: "all"; or for TreePM "short" (tree part and external terms) or "long" (PM part only),
+        see :func:`eunha.gravity.treepm.evaluate`.
+        """
         kinds = list(particles)
         offsets = np.cumsum([0] + [particles[k].n for k in kinds])
         n_act = sum(active[k].size for k in kinds)
@@ -59,17 +71,22 @@ class GravitySolver:
                       criterion=self.criterion, r_s_cells=self.r_s_cells, r_cut_rs=self.r_cut_rs)
             # the walk costs ~ n_targets log N, the tree build ~ N: small steps run on one thread
             with threads_for(max(targets.size * 50, pos.shape[0] if targets.size > 100 else 0)):
-                if want_potential:
+                if components != "all":
+                    a, phi = evaluate(pos, mass, self.softening, want_acc=True, want_pot=want_potential,
+                                      components=components, **kw)
+                    if want_potential:
+                        epot += 0.5 * float(np.sum(mass[targets] * phi))
+                elif want_potential:
                     a, phi = accelerations_and_potential(pos, mass, self.softening, **kw)
                     epot += 0.5 * float(np.sum(mass[targets] * phi))
                 else:
                     a = accelerations(pos, mass, self.softening, **kw)
             acc += a
-        if self.external:
+        if self.external and components != "long":
             acc += external_accelerations(pos[targets], self.external, self.G)
             if want_potential:
                 epot += float(np.sum(mass[targets] * external_potential(pos[targets], self.external, self.G)))
         for i, k in enumerate(kinds):
             sel = slice(sum(active[kk].size for kk in kinds[:i]), sum(active[kk].size for kk in kinds[: i + 1]))
-            particles[k].acc[active[k]] += acc[sel]
+            particles[k].data[field][active[k]] += acc[sel]
         return epot if want_potential else np.nan

@@ -141,11 +141,16 @@ def evaluate(
     tree=None,
     stats=None,
     group_size=None,
+    components="all",
 ):
     """Tree or TreePM accelerations/potentials; see :func:`eunha.gravity.accelerations`.
 
     Extra parameters (keyword only)
     -------------------------------
+    components : {"all", "short", "long"}
+        TreePM only: both parts, the short-range tree part, or the long-range PM part (with the potential's
+        self and mean terms), so that a time integrator can give the long-range force its own (longer) step
+        (GADGET-2's long-range time step).  The sum of "short" and "long" is "all".
     want_acc, want_pot : bool
         What to compute.
     criterion : {"geometric", "relative"}
@@ -176,6 +181,13 @@ def evaluate(
     pot : (n,) float64 or None
     """
     t0 = time.perf_counter()
+    if components not in ("all", "short", "long"):
+        raise ValueError(f"components must be 'all', 'short' or 'long', got {components!r}")
+    if components != "all" and box_size is None:
+        raise ValueError("components 'short' / 'long' need a periodic box (TreePM)")
+    if components == "long":
+        return _long_range_only(positions, masses, float(box_size), active, pm_grid, r_s_cells, G, assignment,
+                                differentiation, workers, want_acc, want_pot)
     pos = np.ascontiguousarray(positions, dtype=np.float64)
     if pos.ndim != 2 or pos.shape[1] != 3:
         raise ValueError(f"positions must have shape (N, 3), got {pos.shape}")
@@ -311,7 +323,7 @@ def evaluate(
 
     acc_t, pot_t, nint = walk(crit, acrit, want_pot)
     t3 = time.perf_counter()
-    if periodic:
+    if periodic and components == "all":
         a_pm, p_pm = pm_long_range(
             tree.pos,
             mass_t,
@@ -358,3 +370,25 @@ def evaluate(
         )
     log.debug("gravity: %d targets, %.3f s", nt, time.perf_counter() - t0)
     return acc, pot
+
+
+def _long_range_only(positions, masses, L, active, pm_grid, r_s_cells, G, assignment, differentiation, workers,
+                     want_acc, want_pot):
+    """The PM part of :func:`evaluate` alone (``components="long"``), in the targets' order."""
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    n = pos.shape[0]
+    mass = np.ascontiguousarray(np.broadcast_to(np.asarray(masses, np.float64), (n,)))
+    tidx = target_indices(active, n)
+    ng = default_pm_grid(n) if pm_grid is None else int(pm_grid)
+    r_s = float(r_s_cells) * L / ng
+    if workers is None:
+        workers = numba.get_num_threads()
+    a_pm, p_pm = pm_long_range(pos, mass, L, ng, r_s, targets=np.ascontiguousarray(pos[tidx]), G=G,
+                               scheme=assignment, differentiation=differentiation, want_acc=want_acc,
+                               want_pot=want_pot, workers=workers)
+    pot = None
+    if want_pot:
+        # the same self and mean terms as in evaluate()
+        pot = p_pm + G * mass[tidx] / (r_s * math.sqrt(math.pi))
+        pot += 4.0 * math.pi * G * (mass.sum() / L**3) * r_s * r_s
+    return (a_pm if want_acc else None), pot

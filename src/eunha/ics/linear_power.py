@@ -354,3 +354,29 @@ def mean_molecular_weight(x_e: float, X: float = HYDROGEN_MASS_FRACTION) -> floa
     if x_e < 0:
         raise ValueError(f"x_e must be >= 0, got {x_e}")
     return 1.0 / (X * (1.0 + x_e) + (1.0 - X) / 4.0)
+
+
+def camb_halofit_power(cosmo, z: float, k_h: np.ndarray, halofit_version: str = "takahashi") -> np.ndarray:
+    """CAMB's non-linear matter power spectrum (halofit) at redshift ``z`` for ``k_h`` [h/Mpc], in (Mpc/h)^3.
+
+    Same CAMB set-up as :func:`camb_linear_power` (``A_s`` normalised to ``cosmo.sigma8``); halofit version
+    ``takahashi`` (Takahashi et al. 2012, the revised Smith et al. 2003 fit) unless told otherwise.  Used to
+    check the z = 0 power spectrum of a dark-matter run (examples/cosmo_dm).
+    """
+    camb = _import_camb()
+    from camb import model
+
+    k_h = np.asarray(k_h, dtype=np.float64)
+    lin = camb_linear_power(cosmo, 0.0, float(np.max(k_h)) * 2.0)
+    Omega_m, Omega_b, Omega_lambda, Omega_r, h, n_s, _ = _cosmo_key(cosmo)
+    pars = _camb_params(Omega_m, Omega_b, Omega_lambda, Omega_r, h, n_s, lin.As)
+    pars.set_matter_power(redshifts=[float(z)], kmax=float(np.max(k_h)) * 2.0 * h, nonlinear=True, silent=True)
+    pars.NonLinear = model.NonLinear_pk
+    pars.NonLinearModel.set_params(halofit_version=halofit_version)
+    try:
+        res = camb.get_results(pars)
+    except camb.CAMBError as exc:
+        raise ValueError(f"CAMB failed for this cosmology: {exc}") from None
+    kh, _, pk = res.get_nonlinear_matter_power_spectrum(var1="delta_tot", var2="delta_tot", hubble_units=True,
+                                                        k_hunit=True)
+    return np.exp(np.interp(np.log(k_h), np.log(kh), np.log(np.asarray(pk[0], dtype=np.float64))))
