@@ -238,10 +238,9 @@ class Simulation:
         """vel at ``t`` from the half-step value: + acc gravkick(t_mid, t) + acc_hydro hydrokick(t_mid, t)
         (+ acc_pm gravkick(t_mid_PM, t) with a long-range step)."""
         t_mid = self._t_mid(ps)
-        t_arr = np.full(ps.n, t)
-        out = ps.vel + ps.acc * np.asarray(self.clock.gravkick(t_mid, t_arr))[:, None]
+        out = ps.vel + ps.acc * np.asarray(self.clock.gravkick(t_mid, t))[:, None]
         if self._has_hydro(ps.kind):
-            out += ps.acc_hydro * np.asarray(self.clock.hydrokick(t_mid, t_arr))[:, None]
+            out += ps.acc_hydro * np.asarray(self.clock.hydrokick(t_mid, t))[:, None]
         if self._pm_split:
             out += self._pm_prediction(ps, t)
         return out
@@ -275,7 +274,7 @@ class Simulation:
 
     def _predict_entropy(self, t: float) -> np.ndarray:
         gas = self.gas
-        return gas.entropy + gas.dentropy_dt * self.clock.physical_time(self._t_mid(gas), np.full(gas.n, t))
+        return gas.entropy + gas.dentropy_dt * self.clock.physical_time(self._t_mid(gas), t)
 
     def _predicted_sph_state(self, t: float, active: np.ndarray) -> dict[str, np.ndarray]:
         """Comoving h and rho of every gas particle at time t: from the last density estimate (at the start of
@@ -288,7 +287,7 @@ class Simulation:
             state["h"] = gas.h
             state["rho"] = gas.rho
             return state
-        dt = self.clock.physical_time(self._tau(gas.ti_begin), np.full(gas.n, t))
+        dt = self.clock.physical_time(self._tau(gas.ti_begin), t)
         state["rho"] = gas.rho * np.exp(-gas.div_v * dt)
         state["h"] = gas.h * np.exp(gas.div_v * dt / self.ndim)
         return state

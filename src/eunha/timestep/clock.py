@@ -38,12 +38,21 @@ __all__ = ["Clock", "ComovingClock", "make_clock"]
 def _unique_pairs(t0, t1):
     """Unique (t0, t1) pairs of two broadcastable arrays and the inverse map (factors are computed once per
     distinct interval: in a block-step run there are only as many as occupied time bins)."""
-    t0, t1 = np.broadcast_arrays(np.asarray(t0, dtype=np.float64), np.asarray(t1, dtype=np.float64))
-    if t0.ndim == 0:
+    t0 = np.asarray(t0, dtype=np.float64)
+    t1 = np.asarray(t1, dtype=np.float64)
+    if t0.ndim == 0 and t1.ndim == 0:
         return t0.reshape(1), t1.reshape(1), None, ()
-    pairs = np.stack([t0.ravel(), t1.ravel()], axis=1)
-    uniq, inverse = np.unique(pairs, axis=0, return_inverse=True)
-    return uniq[:, 0], uniq[:, 1], inverse.ravel(), t0.shape
+    shape = np.broadcast_shapes(t0.shape, t1.shape)
+    if t1.ndim == 0 or t0.ndim == 0:
+        # one end is common (predictions to one time): unique over the other end only
+        vary, fixed = (t0, t1) if t1.ndim == 0 else (t1, t0)
+        u, inverse = np.unique(vary.ravel(), return_inverse=True)
+        f = np.full(u.size, float(fixed))
+        return (u, f, inverse, shape) if t1.ndim == 0 else (f, u, inverse, shape)
+    a, b = np.broadcast_arrays(t0, t1)
+    # complex numbers sort by real then imaginary part: a 1D unique of (t0, t1) pairs, much faster than axis=0
+    u, inverse = np.unique((a + 1j * b).ravel(), return_inverse=True)
+    return u.real.copy(), u.imag.copy(), inverse.ravel(), shape
 
 
 def _expand(values, inverse, shape):

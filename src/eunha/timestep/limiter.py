@@ -103,7 +103,7 @@ def wake_up(idx, allowed_bin, ti_now, t_begin, dt_base, clock, pos, vel, acc, ac
     if acc_hydro is not None:
         dv += acc_hydro[idx] * np.asarray(clock.hydrokick(mid_old, mid_new))[:, None]
     vel[idx] += dv
-    pos[idx] += dv * np.asarray(clock.drift(tau_b, np.full(idx.size, tau_now)))[:, None]
+    pos[idx] += dv * np.broadcast_to(np.asarray(clock.drift(tau_b, tau_now)), (idx.size,))[:, None]
     if entropy is not None:
         entropy[idx] += dentropy_dt[idx] * clock.physical_time(mid_old, mid_new)
     ti_end[idx] = new_end
