@@ -2,10 +2,16 @@
 """Dark-matter box checks (issue 5): linear growth of the lowest-k modes within 3% of D1(a) to z = 0, and the
 z = 0 power spectrum against CAMB's halofit within 10% for k < k_Nyquist / 4.
 
-    eunha run examples/cosmo_dm/cosmo_dm.yml && python examples/cosmo_dm/check.py [PARAMS] [--figures DIR]
+    eunha run examples/cosmo_dm/cosmo_dm.yml
+    eunha run examples/cosmo_dm/cosmo_dm.yml -P InitialConditions:phase_flip=true --output-dir output/cosmo_dm_paired
+    python examples/cosmo_dm/check.py --output-dir output/cosmo_dm output/cosmo_dm_paired [--figures DIR]
 
-Prints the tables, writes cosmo_dm_growth.png and cosmo_dm_power.png (into the output directory, or DIR),
-exits 1 if a tolerance is exceeded.  Method: eunha.analysis.cosmo_check.
+With two output directories (a pair of runs whose initial phases differ by pi, Angulo & Pontzen 2016) the power
+spectra are averaged over the pair: the leading realisation-dependent term of the mode growth,
+2 D^3 Re(delta_1 delta_2*), changes sign between the two and cancels, which a single 64 Mpc/h box needs at the
+3% level (its fundamental mode is mildly non-linear at z = 0).  Prints the tables, writes cosmo_dm_growth.png
+and cosmo_dm_power.png (into the first output directory, or DIR), exits 1 if a tolerance is exceeded.
+Method: eunha.analysis.cosmo_check.
 """
 
 import argparse
@@ -25,18 +31,31 @@ HALOFIT_TOL = 0.10
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("params", nargs="?", default=str(Path(__file__).with_name("cosmo_dm.yml")))
-    ap.add_argument("--output-dir", default=None)
+    ap.add_argument("--output-dir", nargs="+", default=None, help="one run, or a phase-flipped pair")
     ap.add_argument("--figures", default=None)
     args = ap.parse_args()
     params = load_parameters(args.params)
-    out = Path(args.output_dir or params.Output.directory or f"output/{params.Run.name}")
-    snaps = sorted(out.glob(f"{params.Output.basename}_*.hdf5"))
-    if not snaps:
-        print(f"no snapshots in {out}", file=sys.stderr)
+    outs = [Path(d) for d in (args.output_dir or [params.Output.directory or f"output/{params.Run.name}"])]
+    runs = []
+    for out in outs:
+        snaps = sorted(out.glob(f"{params.Output.basename}_*.hdf5"))
+        if not snaps:
+            print(f"no snapshots in {out}", file=sys.stderr)
+            return 1
+        runs.append(snaps)
+    if len({len(r) for r in runs}) != 1:
+        print("the runs have different numbers of snapshots", file=sys.stderr)
         return 1
+    out = outs[0]
     n = params.InitialConditions.particles_per_side
-    ini = initial_power(params)
-    spectra = [snapshot_power(s, n) for s in snaps]
+    ini = initial_power(params)  # |delta_k|^2 of the ICs is the same for both members of a pair
+    spectra = []
+    for snaps in zip(*runs):
+        sps = [snapshot_power(s, n) for s in snaps]
+        mean = dict(sps[0])
+        mean["P"] = np.mean([sp["P"] for sp in sps], axis=0)
+        spectra.append(mean)
+    print(f"{len(outs)} run(s): " + ", ".join(map(str, outs)))
     worst_growth = 0.0
     print("growth of the lowest-k modes: sqrt(P(k,a)/P(k,a_init)) / (D1(a)/D1(a_init)) - 1")
     for sp in spectra:
