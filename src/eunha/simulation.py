@@ -826,7 +826,22 @@ class Simulation:
             old[sig] = signal.signal(sig, handler)
         return old
 
-    def run(self, stop_after_steps: int | None = None) -> RunSummary:
+    def _progress_bar(self, progress: bool | None):
+        """A tqdm bar over the timeline (simulation time or redshift, step, active particles, wall time, time to
+        the end); by default only when the log goes to a terminal, ``Output.progress_bar`` and INFO logging."""
+        import sys
+
+        if progress is None:
+            progress = (self.params.Output.progress_bar and sys.stderr.isatty() and log.isEnabledFor(logging.INFO))
+        if not progress:
+            return None
+        from tqdm import tqdm
+
+        return tqdm(total=int(self.timeline.ti_end), initial=int(self.timeline.ti_current), file=sys.stderr,
+                    bar_format="{percentage:5.1f}%|{bar}| {postfix} [{elapsed}<{remaining}]", dynamic_ncols=True,
+                    mininterval=0.5, leave=True)
+
+    def run(self, stop_after_steps: int | None = None, progress: bool | None = None) -> RunSummary:
         """Run to the end time (or until a signal / ``stop_after_steps``, after writing a restart file).
 
         Restart files are written every ``Restarts.interval_wall_minutes`` of wall time, when SIGTERM or SIGINT
@@ -837,6 +852,13 @@ class Simulation:
         self._wall_start = _time.perf_counter()
         self._prepare_output_dir()
         handlers = self._install_signal_handlers()
+        bar = self._progress_bar(progress)
+        redirect = None
+        if bar is not None:
+            from tqdm.contrib.logging import logging_redirect_tqdm
+
+            redirect = logging_redirect_tqdm()
+            redirect.__enter__()
         try:
             counts = ", ".join(f"{ps.n} {k}" for k, ps in self.particles.items())
             log.info("run %s: %s particles, %dD, %s -> %s, output in %s", self.params.Run.name, counts,
@@ -859,6 +881,10 @@ class Simulation:
                     self._last_good = self._capture()
                 try:
                     self.step()
+                    if bar is not None:
+                        bar.update(int(self.timeline.ti_current) - bar.n)
+                        bar.set_postfix_str(f"{self.clock.describe(self.timeline.time(self.timeline.ti_current))}"
+                                            f"  step {self.step_count}", refresh=False)
                 except NonFiniteError as exc:
                     if self._last_good is None:
                         raise
@@ -874,6 +900,9 @@ class Simulation:
                     self.write_restart()
                     last_restart = _time.perf_counter()
         finally:
+            if bar is not None:
+                bar.close()
+                redirect.__exit__(None, None, None)
             for sig, h in handlers.items():
                 signal.signal(sig, h)
             if self._step_log is not None:

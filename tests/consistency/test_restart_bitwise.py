@@ -179,3 +179,9 @@ def test_sigterm_writes_a_restart_and_the_run_continues(tmp_path):
     assert done.returncode == 0, done.stderr
     full = Simulation(load_parameters(params_file, overrides), tmp_path / "full").run()
     _assert_same_snapshots(full.snapshots, sorted(out.glob("snapshot_*.hdf5")))
+
+
+def test_progress_bar_shows_time_and_step(tmp_path, capsys):
+    Simulation(_params("comoving_treepm"), tmp_path / "bar").run(progress=True)
+    err = capsys.readouterr().err
+    assert "100.0%" in err and "a = 0.20000" in err and "step" in err
