@@ -537,6 +537,10 @@ class Simulation:
             files_per_snapshot=self.params.Output.files_per_snapshot,
             h_scaled_units=self.comoving and self.params.Cosmology.h_scaled_units,
         )
+        if self.params.Output.swiftsimio_view:
+            from .io.swift_view import write_swift_view
+
+            write_swift_view(path)
         self.snapshot_count += 1
         self.snapshots.append(path)
         self.phase_time["io"] += _time.perf_counter() - t0

@@ -487,6 +487,10 @@ class OutputSection(_Section):
     files_per_snapshot: int = Field(
         1, ge=1, le=4096, description="Split each snapshot into this many files (NumFilesPerSnapshot)."
     )
+    swiftsimio_view: bool = Field(
+        False, description="Also write <snapshot>.swift.hdf5, a few-kB SWIFT-metadata view of each snapshot that "
+        "swiftsimio.load reads (eunha.io.swift_view).",
+    )
     progress_bar: bool = Field(
         True, description="Live progress bar (tqdm) when the log goes to a terminal; the step log is always written."
     )
