@@ -410,6 +410,11 @@ def test_ics_command(tmp_path, table):
     with h5py.File(out, "r") as f:
         assert f["PartType1/Coordinates"].shape == (512, 3)
     bad = parser.parse_args([str(pfile), "-P", "InitialConditions:particles_per_side=1"])
-    assert ics_command(bad) == 2
+    with pytest.raises(ValueError, match="particles_per_side"):
+        ics_command(bad)
+    # through the command line: one line, exit status 2
+    from eunha.cli import main
+
+    assert main(["ics", str(pfile), "-P", "InitialConditions:particles_per_side=1"]) == 2
     assert not Path(tmp_path / "nothing.hdf5").exists()
     assert math.isfinite(float(np.sum(read_initial_conditions(str(out), validate_parameters(d))["dm"].mass)))

@@ -498,20 +498,14 @@ def _plot(path: str, measured: dict[str, dict], params: Parameters) -> None:
 def ics_command(args: argparse.Namespace) -> int:
     """``eunha ics``: build the cosmological ICs of a parameter file, write them, log P(k) vs the input.
 
-    Returns the exit status (0, or 2 with a one-line message on stderr for bad input or an unwritable file).
+    Returns 0; bad input or an unwritable file raise ``ValueError`` with a one-line message naming the file
+    (the command line turns it into ``eunha: error: ...`` and exit status 2).
     """
     from ..config import ConfigError, load_parameters
     from ..io.snapshot import SnapshotError
 
-    debug = bool(getattr(args, "debug", False))
-
-    def fail(msg: str) -> int:
-        if debug:
-            import traceback
-
-            traceback.print_exc()
-        print(f"eunha: error: {' '.join(str(msg).splitlines())}", file=sys.stderr)
-        return 2
+    def fail(msg: str):
+        raise ValueError(" ".join(str(msg).splitlines()))
 
     if not logging.getLogger().handlers:
         logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
@@ -519,14 +513,14 @@ def ics_command(args: argparse.Namespace) -> int:
         params = load_parameters(args.params, getattr(args, "overrides", None) or [])
         _cosmological_section(params)
     except (ConfigError, ValueError) as exc:
-        return fail(f"{args.params}: {exc}")
+        fail(f"{args.params}: {exc}")
     out = args.output or str(Path(args.params).with_name(Path(args.params).stem + "_ics.hdf5"))
     try:
         parts = make_cosmological(params)
         write_initial_conditions(params, out, parts, bool(getattr(args, "gadget_velocities", False)))
         measured = measure_power(params, parts)
     except (ValueError, OSError, SnapshotError) as exc:
-        return fail(f"{args.params}: {exc}")
+        fail(f"{args.params}: {exc}")
     for kind, m in measured.items():
         logger.info("P(k) of %s at a = %g (measured / input, bins up to k_Ny = %.4g):", kind,
                     params.TimeIntegration.time_begin, m["k_nyquist"])
@@ -537,6 +531,6 @@ def ics_command(args: argparse.Namespace) -> int:
         try:
             _plot(args.plot, measured, params)
         except (OSError, ImportError) as exc:
-            return fail(f"{args.plot}: cannot draw the figure: {exc}")
+            fail(f"{args.plot}: cannot draw the figure: {exc}")
         logger.info("wrote %s", args.plot)
     return 0
