@@ -125,7 +125,6 @@ def plot_growth(params, initial, spectra, path, n_bins: int = 3):
 def plot_power(params, initial, spectra, halofit, path):
     """P(k) of every snapshot with the linear spectrum and halofit at the last one."""
     plt = _plt()
-    cosmo = params.Cosmology.model()
     fig, (ax, axr) = plt.subplots(2, 1, sharex=True, figsize=(6, 6.5), gridspec_kw={"height_ratios": [3, 1]})
     for s in [initial] + list(spectra):
         keep = s["k"] <= s["k_nyquist"]

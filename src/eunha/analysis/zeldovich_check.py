@@ -76,7 +76,6 @@ def plot_zeldovich(snapshots, params, path):
         order = np.argsort(x_exact[:, 0])
         ax.plot(pos[::7, 0], vel[::7, 0] * np.sqrt(a), ".", ms=2)
         ax.plot(x_exact[order, 0], p_exact[order, 0] / a, "k-", lw=0.8)
-        ax.text(0.02 * box, 0.0, "")
         ax.plot([], [], ".", label=f"a = {a:.3f}")
     ax.set_xlabel("x [comoving length unit]")
     ax.set_ylabel("peculiar v_x [velocity unit]")
