@@ -8,14 +8,17 @@ entropies at that time: they are *predicted* as ``v(t) = v_half + a (t - t_mid)`
 at the end of its step this is ``v_half + a dt / 2``, the usual KDK predictor).  The second half kick then
 uses the *new* acceleration: ``v(t_end) = v_half + a_new dt / 2``.
 
-All functions are vectorised numpy over the selected particles (no per-particle Python loop).
+Kicks and predictions are done in :mod:`eunha.simulation` with the factors of :mod:`eunha.timestep.clock`
+(time differences in a Newtonian run, GADGET's drift/kick integrals in ln a in a cosmological one): in the
+formulas above ``a dt`` becomes ``acc * gravkick + acc_hydro * hydrokick`` and ``v dt`` becomes ``vel * drift``.
+This module keeps the two operations on positions.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["drift_positions", "predict", "kick", "wrap_periodic"]
+__all__ = ["drift_positions", "wrap_periodic"]
 
 
 def wrap_periodic(pos: np.ndarray, box: np.ndarray, ndim: int) -> None:
@@ -29,22 +32,3 @@ def wrap_periodic(pos: np.ndarray, box: np.ndarray, ndim: int) -> None:
 def drift_positions(pos: np.ndarray, vel: np.ndarray, dt: float) -> None:
     """x += v dt for every particle (in place); ``vel`` is the half-step velocity."""
     pos += vel * dt
-
-
-def predict(values: np.ndarray, rate: np.ndarray, t: float, t_mid: np.ndarray) -> np.ndarray:
-    """Predicted value at time ``t`` from half-step ``values`` and their ``rate``: values + rate (t - t_mid)."""
-    dt = t - t_mid
-    if values.ndim == 2:
-        return values + rate * dt[:, None]
-    return values + rate * dt
-
-
-def kick(values: np.ndarray, rate: np.ndarray, dt, index=None) -> None:
-    """values[index] += rate[index] * dt (dt scalar or per selected particle), in place."""
-    if index is None:
-        index = slice(None)
-    dt = np.asarray(dt, dtype=np.float64)
-    if values.ndim == 2:
-        values[index] += rate[index] * (dt[:, None] if dt.ndim else dt)
-    else:
-        values[index] += rate[index] * dt
