@@ -19,7 +19,10 @@ halofit (``ensemble.sh`` runs one).
 * Halofit: the z = 0 power with the realisation's linear fluctuation removed (a control variate,
   ``P_cv = P - (D1(a) / D1(a_init))^2 (P_init - <P_init>)``, unbiased), mean over the realisations, against
   halofit, to :data:`HALOFIT_TOL`; also the boost ``P / P_lin`` of the realisation against halofit's and the
-  finite-box halofit (:mod:`eunha.analysis.halofit`).
+  finite-box halofit (:mod:`eunha.analysis.halofit`).  The theory spectra are averaged over the modes of each
+  bin, as the measurement is (a bin of width k_f spans most of a BAO wiggle).
+* What the finite box itself does to the z = 0 power (the box is part of the difference from halofit):
+  ``box_size.py`` measures it with the PM reference at one resolution in boxes of 64-256 Mpc/h.
 
 Prints the tables, writes cosmo_dm_growth.png and cosmo_dm_power.png (first realisation; the ratio panel shows
 the ensemble mean), exits 1 if a tolerance is exceeded.  Method: eunha.analysis.cosmo_check.

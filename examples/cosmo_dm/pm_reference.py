@@ -32,8 +32,8 @@ from eunha.ics.problems.nbody import gravitational_constant
 from eunha.timestep.clock import make_clock
 
 
-def evolve_pm(params, mesh: int, steps: int, smoothing_cells: float = 1.0):
-    """Positions at ``time_end`` of the run's ICs under PM gravity (global KDK in ln a)."""
+def evolve_pm(params, mesh: int, steps: int, smoothing_cells: float = 1.0, workers: int | None = None):
+    """Positions at ``time_end`` of the run's ICs under PM gravity (global KDK in ln a); ``workers``: FFT threads."""
     dm = make_cosmological(params)["dm"]
     pos, mom, mass = dm.pos.copy(), dm.vel.copy(), dm.mass.copy()
     box = float(params.Run.box_vector()[0])
@@ -42,7 +42,7 @@ def evolve_pm(params, mesh: int, steps: int, smoothing_cells: float = 1.0):
     r_s = smoothing_cells * box / mesh
 
     def acc(x):
-        return pm_long_range(x, mass, box, mesh, r_s, G=G, scheme="tsc")[0]
+        return pm_long_range(x, mass, box, mesh, r_s, G=G, scheme="tsc", workers=workers)[0]
 
     lna = np.linspace(np.log(params.TimeIntegration.time_begin), np.log(params.TimeIntegration.time_end),
                       steps + 1)

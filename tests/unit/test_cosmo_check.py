@@ -42,3 +42,27 @@ def test_ensemble_mean_and_standard_error():
     np.testing.assert_allclose(ens["relative_error"], 0.2)
     with pytest.raises(ValueError):
         cosmo_check.ensemble_halofit([runs[0], dict(runs[1], a=0.5)])
+
+
+def test_mode_average_against_brute_force_mode_sum():
+    """mode_average: the mean of f(|k|) over the integer wave vectors of each bin, counted by an explicit loop
+    over the full (not half) k-space cube; explicit edges of another box give the same as brute force too."""
+    box, n = 3.0, 8
+    kf = 2.0 * np.pi / box
+
+    def f(k):
+        return np.sin(3.0 * k) + k**2
+
+    idx = np.fft.fftfreq(n, 1.0 / n)
+    kvec = kf * np.sqrt(idx[:, None, None] ** 2 + idx[None, :, None] ** 2 + idx[None, None, :] ** 2).ravel()
+    default_edges = kf * (np.arange(n // 2 + 1) + 0.5)
+    for edges, got in ((default_edges, cosmo_check.mode_average(f, box, n)),
+                       (np.array([0.3, 2.9, 5.0, 7.7]), cosmo_check.mode_average(f, box, n, k_edges=[0.3, 2.9, 5.0, 7.7]))):
+        want_v, want_n = [], []
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            sel = (kvec >= lo) & (kvec < hi) & (kvec > 0)
+            if sel.any():
+                want_v.append(f(kvec[sel]).mean())
+                want_n.append(sel.sum())
+        np.testing.assert_allclose(got["value"], want_v, rtol=1e-12)
+        np.testing.assert_array_equal(got["n_modes"], want_n)

@@ -318,3 +318,26 @@ def test_log_bins_and_inputs(poisson_points):
         power_spectrum(poisson_points[:, :2], 1.0, 32)
     with pytest.raises(ValueError):
         power_spectrum(poisson_points, [1.0, 1.0, 2.0], 32)
+
+
+def test_explicit_k_edges(poisson_points):
+    """Explicit edges: the default edges reproduce the default bins; coarser edges are the mode-weighted merge of
+    the fine bins; bad edges fail before any mesh work."""
+    L, n = 1.0, 32
+    lin = power_spectrum(poisson_points, L, n)
+    kf = 2.0 * math.pi / L
+    same = power_spectrum(poisson_points, L, n, k_edges=kf * (np.arange(n // 2 + 1) + 0.5))
+    for key in ("k", "P", "n_modes", "k_edges"):
+        np.testing.assert_array_equal(same[key], lin[key])
+    # bins twice as wide, [k_f/2, 5k_f/2), [5k_f/2, 9k_f/2), ...: each is two default bins
+    wide = power_spectrum(poisson_points, L, n, k_edges=kf * (np.arange(0, n // 2 + 1, 2) + 0.5))
+    nm, P, k = lin["n_modes"], lin["P"], lin["k"]
+    merged_n = nm[0::2] + nm[1::2]
+    np.testing.assert_array_equal(wide["n_modes"], merged_n)
+    np.testing.assert_allclose(wide["P"], (P[0::2] * nm[0::2] + P[1::2] * nm[1::2]) / merged_n, rtol=1e-12)
+    np.testing.assert_allclose(wide["k"], (k[0::2] * nm[0::2] + k[1::2] * nm[1::2]) / merged_n, rtol=1e-12)
+    for bad in ([1.0], [3.0, 2.0], [-1.0, 2.0], [0.0, np.nan]):
+        with pytest.raises(ValueError, match="k_edges"):
+            power_spectrum(poisson_points, L, n, k_edges=bad)
+    with pytest.raises(ValueError, match="not both"):
+        power_spectrum(poisson_points, L, n, n_bins=4, k_edges=[1.0, 2.0])

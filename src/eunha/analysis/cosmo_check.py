@@ -13,6 +13,7 @@
   ``B_hf(k) = P_hf(k, z) / P_lin(k, z)``.  The estimate that ``examples/cosmo_dm/check.py`` tests is the
   control variate ``P_cv = P(k, a) - (D1(a) / D1(a_init))^2 [P(k, a_init) - <P(k, a_init)>]`` (unbiased; it
   removes the realisation's linear fluctuation), averaged over realisations (:func:`ensemble_halofit`).
+  Theory spectra are averaged over the discrete modes of each bin (:func:`mode_average`), as the measurement is.
   ``k`` is taken in h/Mpc, i.e. the run must use Mpc/h lengths (``Cosmology.h_scaled_units``).
 
 Power spectra: :func:`eunha.analysis.power_spectrum.power_spectrum` with TSC, interlacing and window
@@ -31,7 +32,7 @@ import numpy as np
 
 from .power_spectrum import power_spectrum
 
-__all__ = ["snapshot_power", "initial_power", "spt_terms", "growth_check", "halofit_check", "ensemble_halofit",
+__all__ = ["snapshot_power", "initial_power", "mode_average", "spt_terms", "growth_check", "halofit_check", "ensemble_halofit",
            "plot_growth", "plot_power"]
 
 
@@ -105,19 +106,32 @@ def growth_check(params, initial: dict, later: dict, n_bins: int = 1, spt: dict 
     return out
 
 
-def _expected_initial_bins(params, initial: dict) -> np.ndarray:
-    """Ensemble-mean initial power averaged over the modes of each bin of ``initial`` (mesh 2N, as measured)."""
-    from ..ics.cosmological import expected_matter_power
+def mode_average(func, box: float, n_mesh: int, k_edges=None) -> dict:
+    """Average of ``func(|k|)`` over the discrete modes of a periodic box in each ``|k|`` bin.
+
+    The modes are those of an ``n_mesh``^3 mesh in a box of side ``box`` (rfftn layout, as
+    :func:`eunha.analysis.power_spectrum.power_spectrum` measures them); bins as
+    :func:`eunha.analysis.power_spectrum.bin_modes` (default: width ``k_f`` centred on multiples of ``k_f``, or
+    ``k_edges``).  This is what a binned measurement of a spectrum ``func`` has as its expectation, which differs
+    from ``func`` at the bin's mean ``k`` where the spectrum curves (BAO, few modes at low ``k``).
+    Returns :func:`bin_modes`'s dict (``k``, ``value``, ``n_modes``, ``k_edges``).
+    """
     from ..ics.lpt import wave_vectors
     from .power_spectrum import bin_modes
 
+    kx, ky, kz = wave_vectors(n_mesh, box)
+    kmag = np.sqrt(kx[:, None, None] ** 2 + ky[None, :, None] ** 2 + kz[None, None, :] ** 2)
+    kmag[0, 0, 0] = 2.0 * math.pi / box  # never binned (k = 0 is excluded); keeps func away from k = 0
+    return bin_modes(func(kmag), box, k_edges=k_edges)
+
+
+def _expected_initial_bins(params, initial: dict) -> np.ndarray:
+    """Ensemble-mean initial power averaged over the modes of each bin of ``initial`` (mesh 2N, as measured)."""
+    from ..ics.cosmological import expected_matter_power
+
     box = float(params.Run.box_vector()[0])
     m = 2 * params.InitialConditions.particles_per_side
-    kx, ky, kz = wave_vectors(m, box)
-    kmag = np.sqrt(kx[:, None, None] ** 2 + ky[None, :, None] ** 2 + kz[None, None, :] ** 2)
-    kmag[0, 0, 0] = 2.0 * math.pi / box
-    values = expected_matter_power(params, kmag)
-    binned = bin_modes(values, box)
+    binned = mode_average(lambda kmag: expected_matter_power(params, kmag), box, m)
     if binned["k"].shape != initial["k"].shape or not np.allclose(binned["k"], initial["k"], rtol=1e-12):
         raise ValueError("initial spectrum is not on the 2N-mesh bins")
     return binned["value"]
@@ -125,6 +139,9 @@ def _expected_initial_bins(params, initial: dict) -> np.ndarray:
 
 def halofit_check(params, initial: dict, final: dict, k_max_fraction: float = 0.25) -> dict:
     """Non-linear boost of the run against halofit's for k < k_max_fraction * k_Nyquist (see module doc).
+
+    The theory spectra are averaged over the discrete modes of each bin (:func:`mode_average`), like the
+    measurement, not evaluated at the bin's mean ``k``.
 
     ``P_halofit`` / ``boost_halofit`` / ``relative_error``: CAMB's halofit (Takahashi et al. 2012) of the
     infinite universe; ``P_hmcode``: CAMB's HMcode-2020 (Mead et al. 2021), a second fit for comparison;
@@ -141,16 +158,29 @@ def halofit_check(params, initial: dict, final: dict, k_max_fraction: float = 0.
     keep = final["k"] < k_max_fraction * final["k_nyquist"]
     k = final["k"][keep]
     growth2 = float(cosmo.D1(a) / cosmo.D1(initial["a"])) ** 2
-    lin0 = camb_linear_power(cosmo, 0.0, max(float(k.max()) * 2, 10.0))
-    lin_z = lin0.p_matter(k) * float(cosmo.D1(a) / cosmo.D1(1.0)) ** 2
-    p_hf = camb_halofit_power(cosmo, z, k)
-    # a second, independently calibrated fit (Mead et al. 2021, HMcode-2020): the spread of the fits
-    p_hm = camb_halofit_power(cosmo, z, k, halofit_version="mead2020")
     n_side = params.InitialConditions.particles_per_side
     box = float(params.Run.box_vector()[0])
-    p_inf = halofit_for_cosmology(cosmo, z, k, lin0.p_matter)
-    p_box = halofit_for_cosmology(cosmo, z, k, lin0.p_matter, box=box, n_side=n_side)
-    p_hf_box = p_hf * p_box / p_inf  # CAMB's halofit times the box's change of the formula
+    # Every theory spectrum is averaged over the modes of each bin, as the measurement is: a bin of width k_f
+    # spans most of a BAO wiggle, and the value at the bin's mean k differs from the mode average by up to 3.7%
+    # at these k (64 and 128 Mpc/h boxes, z = 0), alternating in sign from bin to bin.
+    k_table = np.geomspace(0.5 * 2.0 * math.pi / box, 1.05 * float(final["k_nyquist"]) * math.sqrt(3.0), 4000)
+    lin0 = camb_linear_power(cosmo, 0.0, max(float(k_table[-1]) * 2, 10.0))
+    p_hf_t = camb_halofit_power(cosmo, z, k_table)
+    # a second, independently calibrated fit (Mead et al. 2021, HMcode-2020): the spread of the fits
+    p_hm_t = camb_halofit_power(cosmo, z, k_table, halofit_version="mead2020")
+    p_inf_t = halofit_for_cosmology(cosmo, z, k_table, lin0.p_matter)
+    p_box_t = halofit_for_cosmology(cosmo, z, k_table, lin0.p_matter, box=box, n_side=n_side)
+    lin_t = lin0.p_matter(k_table) * float(cosmo.D1(a) / cosmo.D1(1.0)) ** 2
+
+    def binned(values):
+        res = mode_average(lambda km: np.exp(np.interp(np.log(km), np.log(k_table), np.log(values))), box,
+                           2 * n_side)
+        if res["k"].shape != final["k"].shape or not np.allclose(res["k"], final["k"], rtol=1e-12):
+            raise ValueError("the final spectrum is not on the 2N-mesh bins")
+        return res["value"][keep]
+
+    lin_z, p_hf, p_hm = binned(lin_t), binned(p_hf_t), binned(p_hm_t)
+    p_hf_box = binned(p_hf_t * p_box_t / p_inf_t)  # CAMB's halofit times the box's change of the formula
     boost_sim = final["P"][keep] / (initial["P"][keep] * growth2)
     boost_hf = p_hf / lin_z
     boost_box = p_hf_box / lin_z

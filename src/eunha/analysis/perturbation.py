@@ -168,17 +168,19 @@ def spt_power_terms(fields, box: float) -> dict[str, np.ndarray]:
     }
 
 
-def binned_spt_power(delta1_k: np.ndarray, box: float, workers: int | None = None) -> dict[str, np.ndarray]:
+def binned_spt_power(delta1_k: np.ndarray, box: float, workers: int | None = None,
+                     k_edges=None) -> dict[str, np.ndarray]:
     """``P11, P12, P22, P13`` in the linear ``k_f`` bins of :func:`eunha.analysis.power_spectrum.bin_modes`.
 
     The bins are those of a power spectrum measured on a ``2n`` mesh (as :mod:`eunha.analysis.cosmo_check`
-    does).  Returns ``k`` and the four terms (each ``P`` at ``D1 = 1``).
+    does), or ``k_edges`` (:func:`~eunha.analysis.power_spectrum.bin_modes`; e.g. common bins for boxes of
+    different size).  Returns ``k`` and the four terms (each ``P`` at ``D1 = 1``).
     """
     fields = spt_density_fields(delta1_k, box, order=3, workers=workers)
     terms = spt_power_terms(fields, box)
     out = {}
     for name, values in terms.items():
-        b = bin_modes(values, box)
+        b = bin_modes(values, box, k_edges=k_edges)
         out[name] = b["value"]
         out["k"] = b["k"]
     return out

@@ -295,7 +295,16 @@ def density_contrast_k(
     return dk
 
 
-def _bin_edges(n_grid: int, L: float, n_bins: int | None) -> np.ndarray:
+def _bin_edges(n_grid: int, L: float, n_bins: int | None, k_edges=None) -> np.ndarray:
+    if k_edges is not None:
+        if n_bins is not None:
+            raise ValueError("give n_bins or k_edges, not both")
+        edges = np.asarray(k_edges, dtype=np.float64)
+        if edges.ndim != 1 or edges.size < 2 or not np.all(np.isfinite(edges)) or np.any(np.diff(edges) <= 0):
+            raise ValueError("k_edges must be at least two finite, strictly increasing bin edges")
+        if edges[0] < 0.0:
+            raise ValueError(f"k_edges must be >= 0, got {edges[0]}")
+        return edges
     kf = 2.0 * math.pi / L
     kny = math.pi * n_grid / L
     if n_bins is None:
@@ -308,7 +317,7 @@ def _bin_edges(n_grid: int, L: float, n_bins: int | None) -> np.ndarray:
     return edges
 
 
-def bin_modes(values_k: np.ndarray, box, n_bins: int | None = None) -> dict[str, np.ndarray]:
+def bin_modes(values_k: np.ndarray, box, n_bins: int | None = None, k_edges=None) -> dict[str, np.ndarray]:
     """Average a per-mode quantity given on the rfftn layout in spherical ``|k|`` bins.
 
     Parameters
@@ -320,6 +329,9 @@ def bin_modes(values_k: np.ndarray, box, n_bins: int | None = None) -> dict[str,
     n_bins
         None: linear bins of width ``k_f`` centred on multiples of ``k_f`` up to ``k_Ny``;
         an integer: that many logarithmic bins from ``k_f`` to ``k_Ny``.  Empty bins are dropped.
+    k_edges
+        Explicit, strictly increasing bin edges (in the inverse length unit of ``box``) instead of
+        ``n_bins``: e.g. the same bins for boxes of different size (``k_f`` differs).
 
     Returns
     -------
@@ -339,7 +351,7 @@ def bin_modes(values_k: np.ndarray, box, n_bins: int | None = None) -> dict[str,
     if ng % 2 == 0:
         wz[-1] = 1.0
     weight = np.broadcast_to(wz[None, None, :], kmag.shape)
-    edges = _bin_edges(ng, L, n_bins)
+    edges = _bin_edges(ng, L, n_bins, k_edges)
     idx = np.digitize(kmag.ravel(), edges) - 1  # bin i: edges[i] <= k < edges[i+1]
     nb = edges.size - 1
     ok = (idx >= 0) & (idx < nb)
@@ -371,6 +383,7 @@ def power_spectrum(
     subtract_shot_noise: bool = False,
     deconvolve: bool = True,
     workers: int | None = None,
+    k_edges=None,
 ) -> dict[str, np.ndarray | float]:
     """Power spectrum ``P(k) = V <|delta_k|^2>`` of particles in a periodic cube.
 
@@ -398,6 +411,8 @@ def power_spectrum(
         Divide ``delta_k`` by the assignment window (on by default).
     workers
         Threads for ``scipy.fft``.
+    k_edges
+        Explicit bin edges instead of ``n_bins`` (:func:`bin_modes`).
 
     Returns
     -------
@@ -409,11 +424,12 @@ def power_spectrum(
     L = _box_side(box)
     pos, mass = _check_inputs(pos, mass)
     ng = int(n_grid)
+    _bin_edges(ng, L, n_bins, k_edges)  # bad bins are an error before the mesh work
     dk = density_contrast_k(pos, L, ng, mass, assignment, interlace, deconvolve, workers)
     V = L**3
     pk_modes = V * (dk.real**2 + dk.imag**2)
     del dk
-    binned = bin_modes(pk_modes, L, n_bins)
+    binned = bin_modes(pk_modes, L, n_bins, k_edges)
     mtot = float(np.sum(mass))
     shot = V * float(np.sum(mass * mass)) / (mtot * mtot)
     P = binned["value"]
