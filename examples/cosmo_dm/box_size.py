@@ -88,6 +88,30 @@ def _on_bins(d: dict, k_lo: np.ndarray) -> np.ndarray:
     return out
 
 
+def plot(results: dict, k_mid: np.ndarray, args, path: Path) -> None:
+    """``P / P_halofit - 1`` against k, one line (mean, s.e.m.) per box."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for box, (mean, sem, theory) in sorted(results.items()):
+        ok = np.isfinite(mean)
+        ax.errorbar(k_mid[ok], (mean / theory["halofit"] - 1)[ok], yerr=(sem / theory["halofit"])[ok], fmt="o-",
+                    ms=3, capsize=2, label=f"L = {box:g} Mpc/h")
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("k [h/Mpc]")
+    ax.set_ylabel("P / P_halofit - 1 (z = 0)")
+    ax.set_title(f"PM reference, spacing {args.spacing:g} Mpc/h, mesh {args.mesh_per_side} cells per spacing")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    print("figure:", path)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--params", default=str(Path(__file__).with_name("cosmo_dm.yml")))
@@ -102,6 +126,7 @@ def main() -> int:
     ap.add_argument("--k-max", type=float, default=0.4, help="h/Mpc")
     ap.add_argument("--cache", default="output/cosmo_dm_box_size")
     ap.add_argument("--workers", type=int, default=None, help="FFT threads")
+    ap.add_argument("--figure", default=None, help="write P / P_halofit of every box to this PNG")
     args = ap.parse_args()
     if len(args.pairs) != len(args.boxes):
         ap.error("--pairs needs one number per box")
@@ -141,6 +166,8 @@ def main() -> int:
             if np.isfinite(mean[b]):
                 print(f"  {k_mid[b]:6.3f}  {mean[b] / theory['halofit'][b] - 1:+9.4f} ({sem[b] / mean[b]:.4f})"
                       f"  {mean[b] / theory['HMcode2020'][b] - 1:+12.4f}")
+    if args.figure:
+        plot(results, k_mid, args, Path(args.figure))
     big = max(results)
     mb, sb, tb = results[big]
     for box in sorted(results)[:-1]:
