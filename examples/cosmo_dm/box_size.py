@@ -20,8 +20,10 @@ infinite universe) therefore mixes the box with the code.  This script separates
 
 It prints ``P / P_halofit - 1`` (mean over pairs, s.e.m.) per box and the ratio of each box's result to the
 largest box's.  The PM force is softened (~1 cell), so ``P / P_halofit`` itself is low at high k; the box ratio
-is what the script is for.  Measured (README, "Dark-matter box"): see the table there.  Each run's binned
-spectrum is cached as JSON in ``--cache`` so that an interrupted study resumes.
+is what the script is for.  Measured with ``--pairs 8 8 4 --first-seed 101 201 301 --workers 2``
+(README, "Dark-matter box"; ~45 min on 2 cores): against 256 Mpc/h, the 64 Mpc/h box has 7-15% and the 128 Mpc/h
+box 3-6% less power at k = 0.1-0.4 h/Mpc.  Each run's binned spectrum is cached as JSON in ``--cache`` so that an
+interrupted study resumes.
 """
 
 import argparse
