@@ -5,8 +5,8 @@ different size at one mass resolution, against halofit.
     python examples/cosmo_dm/box_size.py [--boxes 64 128 256] [--pairs 8 4 2] [--spacing 2] [--cache DIR]
 
 A periodic box of side L has no modes with k < 2 pi / L, and the modes it has couple to fewer long waves: the
-non-linear power at a given k comes out low, by more the smaller the box (Seto 1999; Orban 2013 measure about
-twice what one-loop perturbation theory predicts).  The examples/cosmo_dm comparison with halofit (a fit to the
+non-linear power at a given k comes out low, by more the smaller the box (Seto 1999; Orban 2013 finds one-loop
+perturbation theory within a factor of two of the suppression measured in simulations).  The examples/cosmo_dm comparison with halofit (a fit to the
 infinite universe) therefore mixes the box with the code.  This script separates them:
 
 * every box has the same mean interparticle spacing (``--spacing`` Mpc/h, ``L / spacing`` particles per side), the
