@@ -6,8 +6,8 @@ different size at one mass resolution, against halofit.
 
 A periodic box of side L has no modes with k < 2 pi / L, and the modes it has couple to fewer long waves: the
 non-linear power at a given k comes out low, by more the smaller the box (Seto 1999; Orban 2013 finds one-loop
-perturbation theory within a factor of two of the suppression measured in simulations).  The examples/cosmo_dm comparison with halofit (a fit to the
-infinite universe) therefore mixes the box with the code.  This script separates them:
+perturbation theory within a factor of two of the suppression measured in simulations).  The examples/cosmo_dm
+comparison with halofit (a fit to the infinite universe) therefore mixes the box with the code.  This script separates them:
 
 * every box has the same mean interparticle spacing (``--spacing`` Mpc/h, ``L / spacing`` particles per side), the
   same PM force resolution (``--mesh-per-side`` mesh cells per particle spacing, Gaussian smoothing of one cell)

@@ -56,8 +56,9 @@ def test_mode_average_against_brute_force_mode_sum():
     idx = np.fft.fftfreq(n, 1.0 / n)
     kvec = kf * np.sqrt(idx[:, None, None] ** 2 + idx[None, :, None] ** 2 + idx[None, None, :] ** 2).ravel()
     default_edges = kf * (np.arange(n // 2 + 1) + 0.5)
+    EDGES = [0.3, 2.9, 5.0, 7.7]  # noqa: N806 (uneven bins, some modes left out at both ends)
     for edges, got in ((default_edges, cosmo_check.mode_average(f, box, n)),
-                       (np.array([0.3, 2.9, 5.0, 7.7]), cosmo_check.mode_average(f, box, n, k_edges=[0.3, 2.9, 5.0, 7.7]))):
+                       (np.array(EDGES), cosmo_check.mode_average(f, box, n, k_edges=EDGES))):
         want_v, want_n = [], []
         for lo, hi in zip(edges[:-1], edges[1:]):
             sel = (kvec >= lo) & (kvec < hi) & (kvec > 0)

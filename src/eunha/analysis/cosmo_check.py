@@ -32,8 +32,8 @@ import numpy as np
 
 from .power_spectrum import power_spectrum
 
-__all__ = ["snapshot_power", "initial_power", "mode_average", "spt_terms", "growth_check", "halofit_check", "ensemble_halofit",
-           "plot_growth", "plot_power"]
+__all__ = ["snapshot_power", "initial_power", "mode_average", "spt_terms", "growth_check", "halofit_check",
+           "ensemble_halofit", "plot_growth", "plot_power"]
 
 
 def _spectrum(pos, mass, box, n_side, subtract_shot_noise=False):
@@ -146,8 +146,8 @@ def halofit_check(params, initial: dict, final: dict, k_max_fraction: float = 0.
     ``P_halofit`` / ``boost_halofit`` / ``relative_error``: CAMB's halofit (Takahashi et al. 2012) of the
     infinite universe; ``P_hmcode``: CAMB's HMcode-2020 (Mead et al. 2021), a second fit for comparison;
     ``P_cv`` / ``cv_ratio``: the control-variate estimate (module doc) and its ratio to halofit; ``*_box``: the
-    same fitting formula with ``k_sigma``, ``n_eff`` and ``C`` of the modes present in the box (:mod:`eunha.analysis.halofit`, a diagnostic of how much of the difference is the
-    missing large-scale power).
+    same fitting formula with ``k_sigma``, ``n_eff`` and ``C`` of the modes present in the box
+    (:mod:`eunha.analysis.halofit`, a diagnostic of how much of the difference is the missing large-scale power).
     """
     from ..ics.linear_power import camb_halofit_power, camb_linear_power
     from .halofit import halofit_for_cosmology
