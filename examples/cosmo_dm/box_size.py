@@ -7,7 +7,8 @@ different size at one mass resolution, against halofit.
 A periodic box of side L has no modes with k < 2 pi / L, and the modes it has couple to fewer long waves: the
 non-linear power at a given k comes out low, by more the smaller the box (Seto 1999; Orban 2013 finds one-loop
 perturbation theory within a factor of two of the suppression measured in simulations).  The examples/cosmo_dm
-comparison with halofit (a fit to the infinite universe) therefore mixes the box with the code.  This script separates them:
+comparison with halofit (a fit to the infinite universe) therefore mixes the box with the code.  This script
+separates them:
 
 * every box has the same mean interparticle spacing (``--spacing`` Mpc/h, ``L / spacing`` particles per side), the
   same PM force resolution (``--mesh-per-side`` mesh cells per particle spacing, Gaussian smoothing of one cell)
@@ -27,6 +28,7 @@ interrupted study resumes.
 """
 
 import argparse
+import hashlib
 import json
 import math
 import sys
@@ -58,19 +60,23 @@ def run_params(base: Path, box: float, spacing: float, seed: int, flip: bool):
 
 
 def run_spectrum(base, box, spacing, seed, flip, mesh_per_side, steps, edges, cache: Path, workers=None) -> dict:
-    """z = 0 P(k) on ``edges`` of one PM run (read from ``cache`` when it is there with the same edges)."""
-    name = cache / f"pm_L{box:g}_s{seed}_{str(flip).lower()}_m{mesh_per_side}_t{steps}.json"
-    if name.exists():
-        d = json.loads(name.read_text())
-        if np.allclose(d["edges"], edges, rtol=1e-12, atol=0):
-            return d
+    """z = 0 P(k) on ``edges`` of one PM run (read from ``cache`` when it was made from the same parameter file,
+    particle number and edges; the file name carries box, particles, seed, phase, mesh and steps)."""
     params = run_params(base, box, spacing, seed, flip)
     n = params.InitialConditions.particles_per_side
+    params_hash = hashlib.sha256(Path(base).read_bytes()).hexdigest()
+    name = cache / f"pm_L{box:g}_n{n}_s{seed}_{str(flip).lower()}_m{mesh_per_side}_t{steps}.json"
+    if name.exists():
+        d = json.loads(name.read_text())
+        if (d.get("params_sha256") == params_hash and len(d["edges"]) == len(edges)
+                and np.allclose(d["edges"], edges, rtol=1e-12, atol=0)):
+            return d
     t0 = time.perf_counter()
     pos, mass, _ = evolve_pm(params, mesh_per_side * n, steps, workers=workers)
     wall = time.perf_counter() - t0
     ps = power_spectrum(pos, box, 2 * n, mass, assignment="tsc", interlace=True, k_edges=edges, workers=workers)
-    d = {"box": box, "seed": seed, "flip": flip, "n": n, "mesh": mesh_per_side * n, "steps": steps, "wall_s": wall,
+    d = {"params_sha256": params_hash, "box": box, "seed": seed, "flip": flip, "n": n, "mesh": mesh_per_side * n,
+         "steps": steps, "wall_s": wall,
          "edges": list(map(float, edges)), "k_edges": ps["k_edges"].tolist(), "k": ps["k"].tolist(),
          "P": ps["P"].tolist(), "n_modes": ps["n_modes"].tolist()}
     cache.mkdir(parents=True, exist_ok=True)
@@ -156,7 +162,8 @@ def main() -> int:
         n = int(round(box / args.spacing))
         theory = {}
         for name, values in fits.items():
-            th = mode_average(lambda km: np.interp(np.log(km), np.log(kk), values), box, 2 * n, k_edges=edges)
+            th = mode_average(lambda km: np.exp(np.interp(np.log(km), np.log(kk), np.log(values))), box, 2 * n,
+                              k_edges=edges)
             theory[name] = _on_bins({"k_edges": th["k_edges"], "P": th["value"]}, k_lo)
         mean = pairs.mean(axis=0)
         sem = pairs.std(axis=0, ddof=1) / math.sqrt(len(pairs)) if len(pairs) > 1 else np.full_like(mean, np.nan)
@@ -166,7 +173,8 @@ def main() -> int:
         print("     k    P/P_halofit-1 (s.e.m.)  P/P_HMcode2020-1")
         for b in range(k_lo.size):
             if np.isfinite(mean[b]):
-                print(f"  {k_mid[b]:6.3f}  {mean[b] / theory['halofit'][b] - 1:+9.4f} ({sem[b] / mean[b]:.4f})"
+                hf = theory["halofit"][b]
+                print(f"  {k_mid[b]:6.3f}  {mean[b] / hf - 1:+9.4f} ({sem[b] / hf:.4f})"
                       f"  {mean[b] / theory['HMcode2020'][b] - 1:+12.4f}")
     if args.figure:
         plot(results, k_mid, args, Path(args.figure))

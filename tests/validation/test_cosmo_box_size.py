@@ -37,3 +37,12 @@ def test_box_size_study_runs_and_resumes_from_cache(tmp_path):
         return [line for line in text.splitlines() if not line.startswith(("  L =", "figure:"))]
 
     assert tables(again) == tables(out)
+
+
+def test_box_size_cache_is_not_reused_for_another_parameter_file(tmp_path):
+    base = SCRIPT.with_name("cosmo_dm.yml")
+    other = tmp_path / "other.yml"
+    other.write_text(base.read_text() + "\n# edited\n")
+    _run(tmp_path, "--boxes", "32", "--pairs", "1")
+    out = _run(tmp_path, "--boxes", "32", "--pairs", "1", "--params", str(other))
+    assert len(re.findall(r"seed \d+, flip (?:True|False)", out)) == 2  # rerun, not read from the stale cache
