@@ -9,6 +9,8 @@ gas's ionisation state in snapshots (``ElectronAbundance``, later ``Temperature`
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..subgrid import SubgridModel
 
 __all__ = ["CoolingModel"]
@@ -18,3 +20,8 @@ class CoolingModel(SubgridModel):
     """Base class of the cooling models."""
 
     family = "cooling"
+
+    def temperature(self, ps, idx, hydro, a: float, redshift: float) -> np.ndarray:
+        """Temperature (K) of gas particles ``idx`` of ``ps`` now, T = (gamma - 1) mu m_H u / k_B with the
+        model's molecular weight (other models, e.g. star formation's T < 1e4 K criterion, ask for it here)."""
+        raise NotImplementedError

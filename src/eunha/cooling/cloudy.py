@@ -438,6 +438,14 @@ class CloudyCooling(CoolingModel):
                                 self.gamma, self.T_lo, self.T_hi)
         return f * t_cool / self.t_s
 
+    def temperature(self, ps, idx, hydro, a, redshift):
+        """T (K) from u with the tables' molecular weight at the particles' (n_H, z, UV state)."""
+        z = float(max(redshift, 0.0))
+        log_nH, u, _, exposed = self._state(ps, idx, hydro, a, z)
+        T, _ = _temperatures(self._tabs, log_nH, u, z, exposed, self.tables.hydrogen_mass_fraction, self.gamma,
+                             self.T_lo, self.T_hi)
+        return T
+
     def snapshot_outputs(self, ps, state, a):
         if ps.kind != "gas" or self.tables is None:
             return {}

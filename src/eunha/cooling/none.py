@@ -22,6 +22,15 @@ class NoCooling(CoolingModel):
 
     name = "none"
 
+    def temperature(self, ps, idx, hydro, a, redshift):
+        """T of fully ionised primordial gas (X = 0.76): mu = 4 / (3 + 5 X) = 0.588."""
+        from ..constants import BOLTZMANN_ERG_PER_K, PROTON_MASS_G, unit_triplet
+
+        velocity = unit_triplet(self.params.Units)[2]
+        mu = 4.0 / (3.0 + 5.0 * HYDROGEN_MASS_FRACTION)
+        u = hydro.physical_internal_energy(ps, idx, a) * velocity**2
+        return (self.params.Hydro.gamma - 1.0) * mu * PROTON_MASS_G * u / BOLTZMANN_ERG_PER_K
+
     def snapshot_outputs(self, ps, state, a):
         if ps.kind != "gas":
             return {}
