@@ -49,6 +49,7 @@ __all__ = [
     "STEFAN_BOLTZMANN_CGS",
     "THOMSON_CROSS_SECTION_CM2",
     "YEAR_S",
+    "physical_unit_triplet",
     "critical_density_cgs",
     "gravitational_constant",
     "gravitational_constant_internal",
@@ -176,3 +177,13 @@ def critical_density_cgs(h: float) -> float:
     """Critical density today ``3 H0^2 / (8 pi G)`` [g cm^-3] for ``H0 = 100 h`` km/s/Mpc."""
     h0 = h * HUBBLE_100_PER_S
     return 3.0 * h0 * h0 / (8.0 * math.pi * GRAVITATIONAL_CONSTANT_CGS)
+
+
+def physical_unit_triplet(params: Any) -> tuple[float, float, float]:
+    """``(length_in_cm, mass_in_g, velocity_in_cm_per_s)`` of one internal unit of a run, with the 1/h of the
+    h-scaled lengths and masses of cosmological runs (``Cosmology.h_scaled_units``) taken out."""
+    length, mass, velocity = unit_triplet(params.Units)
+    c = params.Cosmology
+    if c.enabled and c.h_scaled_units:
+        length, mass = length / c.h, mass / c.h
+    return length, mass, velocity

@@ -10,9 +10,12 @@ run with cooling or feedback still closes its energy check.
 Logs in the output directory:
 
 * ``timesteps.txt``: one line per step: step, time, dt, active count, E_kin, E_int, E_pot, E_tot (energies NaN
-  between full syncs), wall seconds per phase, total momentum, cumulative energy put into (E_gained) and
-  radiated from (E_lost) the gas by subgrid models;
-* ``timebins.txt``: the occupied time bins and their active counts.
+  between full syncs), wall seconds per phase, total momentum, the cumulative stellar mass formed (M_formed),
+  feedback energy (E_feedback, part of E_gained) and metal mass released (M_metals), and the cumulative energy put
+  into (E_gained) and radiated from (E_lost) the gas by subgrid models (the last two columns), internal units;
+* ``timebins.txt``: the occupied time bins and their active counts;
+* ``sfr.txt`` (runs with a star formation or feedback model): per step the instantaneous SFR and the cumulative
+  stellar mass formed, star count, SN energy, metals and mass returned, in Msun, yr and erg.
 """
 
 from __future__ import annotations
@@ -23,10 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .subgrid import TALLIES
+
 __all__ = ["Diagnostics", "check_finite", "progress_bar", "PHASES"]
 
 log = logging.getLogger("eunha.simulation")
 
+#: cumulative subgrid totals appended to each line of timesteps.txt (internal units): tally -> column name
+STEP_LOG_TALLIES = {"stellar_mass_formed": "M_formed", "feedback_energy": "E_feedback",
+                    "metals_released": "M_metals"}
 #: wall-time phases of a step, in the order of timesteps.txt
 PHASES = ("tree", "density", "force", "gravity", "kick_drift", "io", "subgrid")
 
@@ -55,7 +63,7 @@ class Diagnostics:
     hydro : the hydro scheme or None (thermal energy, its Layzer-Irvine coefficient).
     """
 
-    def __init__(self, params, clock, timeline, hydro):
+    def __init__(self, params, clock, timeline, hydro, star_log: bool = False):
         self.params = params
         self.clock = clock
         self.timeline = timeline
@@ -64,6 +72,9 @@ class Diagnostics:
         self.energy_last = None
         self.subgrid_gained = 0.0  # cumulative energy put into the gas by subgrid models
         self.subgrid_lost = 0.0  # cumulative energy taken out (radiated)
+        self.tallies = dict.fromkeys(TALLIES, 0.0)  # cumulative totals of the subgrid models (internal units)
+        self.star_log = bool(star_log)
+        self._sfr_log = None
         self._li_integral = 0.0
         self._li_last = None
         self.phase_time = dict.fromkeys(PHASES, 0.0)
@@ -77,9 +88,11 @@ class Diagnostics:
         """Net energy put into the gas by subgrid models so far."""
         return self.subgrid_gained - self.subgrid_lost
 
-    def add_subgrid(self, gained: float, lost: float) -> None:
+    def add_subgrid(self, gained: float, lost: float, tallies: dict | None = None) -> None:
         self.subgrid_gained += gained
         self.subgrid_lost += lost
+        for name, value in (tallies or {}).items():
+            self.tallies[name] += value
 
     # -- energies -----------------------------------------------------------------------------------------
     def energies(self, particles, epot: float) -> tuple[float, float, float]:
@@ -121,7 +134,20 @@ class Diagnostics:
         if resume_step is not None:
             self._step_log = _truncated_log(output_dir / "timesteps.txt", resume_step)
             self._bin_log = _truncated_log(output_dir / "timebins.txt", resume_step)
+            if self.star_log:
+                self._sfr_log = _truncated_log(output_dir / "sfr.txt", resume_step)
             return
+        if self.star_log:
+            self._sfr_log = open(output_dir / "sfr.txt", "w")
+            self._sfr_log.write(
+                "# star formation and feedback log, one line per step; cumulative totals since the start of the run; "
+                "physical units (h taken out of h-scaled units)\n"
+                "# time: simulation time (scale factor in cosmological runs); SFR: instantaneous star formation rate "
+                "of the eligible gas, sum of StarFormationRate (Msun/yr); M_formed: stellar mass formed (Msun); "
+                "N_formed: star particles formed; N_stars: star particles now; M_stars: their mass (Msun); E_SN: SN "
+                "energy injected (erg); M_metals: metal mass released (Msun); M_returned: ejecta mass returned to "
+                "the gas (Msun); N_SN: SN II exploded\n"
+                "# step time redshift SFR M_formed N_formed N_stars M_stars E_SN M_metals M_returned N_SN\n")
         self._step_log = open(output_dir / "timesteps.txt", "w")
         self._bin_log = open(output_dir / "timebins.txt", "w")
         self._bin_log.write("# step time  then bin:active_count for each occupied time bin (step = 2**bin ticks)\n")
@@ -130,10 +156,11 @@ class Diagnostics:
                              "Layzer-Irvine term; E_gained, E_lost: energy put into / radiated from the gas by subgrid models so "
                              "far\n")
         self._step_log.write("# step time dt n_active E_kin E_int E_pot E_tot "
-                             + " ".join(f"wall_{p}" for p in PHASES) + " P_x P_y P_z E_gained E_lost\n")
+                             + " ".join(f"wall_{p}" for p in PHASES) + " P_x P_y P_z "
+                             + " ".join(STEP_LOG_TALLIES.values()) + " E_gained E_lost\n")
 
     def close(self) -> None:
-        for fh in (self._step_log, self._bin_log):
+        for fh in (self._step_log, self._bin_log, self._sfr_log):
             if fh is not None:
                 fh.close()
 
@@ -152,7 +179,10 @@ class Diagnostics:
                    if np.isfinite(ek) else np.full(3, np.nan))
             self._step_log.write(f"{step} {self.clock.time_of(t):.10g} {dt:.6g} {n_active} {ek:.10g} {ei:.10g} "
                                  f"{ep:.10g} {ek + ei + ep:.10g} {walls} {mom[0]:.10g} {mom[1]:.10g} "
-                                 f"{mom[2]:.10g} {self.subgrid_gained:.10g} {self.subgrid_lost:.10g}\n")
+                                 f"{mom[2]:.10g} " + " ".join(f"{self.tallies[k]:.10g}" for k in STEP_LOG_TALLIES)
+                                 + f" {self.subgrid_gained:.10g} {self.subgrid_lost:.10g}\n")
+        if self._sfr_log is not None:
+            self._write_sfr_line(step, t, particles)
         tl = self.timeline
         frac = (t - tl.t_begin) / (tl.t_end - tl.t_begin)
         wall = _time.perf_counter() - self._wall_start
@@ -165,6 +195,25 @@ class Diagnostics:
             de = (self.energy_last - self.energy_initial) / abs(self.energy_initial)
             log.info("step %6d  %s  dt = %.3e  active = %d [bin:n %s]  dE/E = %+.2e  wall = %.1f s  "
                      "eta = %.1f s", step, self.clock.describe(t), dt, n_active, per_bin, de, wall, eta)
+
+    def _write_sfr_line(self, step: int, t: float, particles) -> None:
+        from .constants import SOLAR_MASS_G, YEAR_S, physical_unit_triplet
+
+        length, mass, velocity = physical_unit_triplet(self.params)
+        msun = mass / SOLAR_MASS_G
+        erg = mass * velocity**2
+        gas, stars = particles.get("gas"), particles.get("stars")
+        sfr = float(np.sum(gas.data["sfr"])) if gas is not None and "sfr" in gas.data else 0.0
+        sfr *= msun * YEAR_S * velocity / length  # internal mass / internal time -> Msun / yr
+        a = self.clock.a(t)
+        z = 1.0 / a - 1.0 if self.clock.comoving else 0.0
+        tl = self.tallies
+        n_stars = stars.n if stars is not None else 0
+        m_stars = float(np.sum(stars.mass)) * msun if stars is not None else 0.0
+        self._sfr_log.write(
+            f"{step} {self.clock.time_of(t):.10g} {z:.8g} {sfr:.8g} {tl['stellar_mass_formed'] * msun:.10g} "
+            f"{int(tl['stars_formed'])} {n_stars} {m_stars:.10g} {tl['feedback_energy'] * erg:.10g} "
+            f"{tl['metals_released'] * msun:.10g} {tl['mass_returned'] * msun:.10g} {int(tl['supernovae'])}\n")
 
     def eta(self, wall: float, frac: float) -> float:
         """Wall seconds to the end at the rate measured since the first step (numba compilation, which
@@ -189,6 +238,7 @@ class Diagnostics:
                 "li_integral": float(self._li_integral),
                 "li_last": None if self._li_last is None else [float(x) for x in self._li_last],
                 "subgrid_gained": float(self.subgrid_gained), "subgrid_lost": float(self.subgrid_lost),
+                "tallies": {k: float(v) for k, v in self.tallies.items()},
                 "phase_time": {k: float(v) for k, v in self.phase_time.items()}}
 
     def restore(self, st: dict) -> None:
@@ -198,6 +248,7 @@ class Diagnostics:
         self._li_last = None if st["li_last"] is None else tuple(st["li_last"])
         self.subgrid_gained = float(st.get("subgrid_gained", 0.0))
         self.subgrid_lost = float(st.get("subgrid_lost", 0.0))
+        self.tallies.update(st.get("tallies", {}))
         self.phase_time.update(st["phase_time"])
 
 

@@ -136,7 +136,8 @@ class Simulation:
                                      pm_split)
         self.stepper = TimeStepper(params, self.integrator, self.gravity, self.hydro, self.models)
         self.outputs = Outputs(params, self.output_dir, self.integrator, self.hydro, self.models, self.box, self.ndim)
-        self.diagnostics = Diagnostics(params, self.clock, self.timeline, self.hydro)
+        self.diagnostics = Diagnostics(params, self.clock, self.timeline, self.hydro,
+                                       star_log=any(m.family != "cooling" and m.name != "none" for m in self.models))
         self.step_count = 0
         self.particle_updates = 0
         self.restart_files: list[Path] = []
@@ -260,7 +261,7 @@ class Simulation:
         ctx = apply_models(self.models, self.particles, active, self.integrator, t_next, self.step_count,
                            self.hydro)
         timers["subgrid"] += _time.perf_counter() - t0
-        self.diagnostics.add_subgrid(ctx.energy_gained, ctx.energy_lost)
+        self.diagnostics.add_subgrid(ctx.energy_gained, ctx.energy_lost, ctx.tallies)
         full_sync = self._synchronised = self._full_sync(active)
         energies = (np.nan, np.nan, np.nan)
         if full_sync:
@@ -270,16 +271,16 @@ class Simulation:
                      (lambda t: out.predicted_state(self.particles, t_next, t_next, exact=active)))
         out.write_due(out.due_at(t_next), self.particles, state_now, self.step_count, timers)
         if not tl.done():
-            self.stepper.assign(self.particles, active, ti_next)
+            self.stepper.assign(self.particles, active, ti_next, ctx.wake)
             t0 = _time.perf_counter()
             it.kick(self.particles, active, "first")
             if pm_sync:
                 it.pm_kick(self.particles, "first")
             timers["kick_drift"] += _time.perf_counter() - t0
         bins = np.concatenate([ps.time_bin[active[k]] for k, ps in self.particles.items()]).astype(np.int64)
+        self.particles = convert_particles(self.particles, ctx.conversions, self.fields_of, KINDS)
         self.diagnostics.log_step(self.step_count, t_next, t_next - t_now, n_active, energies, self.particles,
                                   np.bincount(bins) if bins.size else None)
-        self.particles = convert_particles(self.particles, ctx.conversions, self.fields_of, KINDS)
 
     # -- restarts -------------------------------------------------------------------------------------------
     def restart_state(self) -> dict:

@@ -35,7 +35,7 @@ import numpy as np
 
 from .particles import FieldSpec, ParticleSet
 
-__all__ = ["SubgridModel", "StepContext", "Conversion", "FAMILIES", "make_models", "apply_models", "convert_particles"]
+__all__ = ["SubgridModel", "StepContext", "Conversion", "FAMILIES", "TALLIES", "make_models", "apply_models", "convert_particles"]
 
 log = logging.getLogger(__name__)
 
@@ -67,6 +67,10 @@ class StepContext:
     energy_gained, energy_lost : physical energy put into / taken out of the gas by models in this step
         (:meth:`add_energy`; both >= 0).
     conversions : requests queued with :meth:`convert`.
+    models : the run's models by family (``ctx.models["cooling"].temperature(...)``).
+    tallies : totals of this step by name (:meth:`tally`; ``sfr.txt`` and ``timesteps.txt`` sum them over the run).
+    wake : kind -> list of (indices, time bin) of particles whose steps must end no later than a step of that bin
+        from now (:meth:`wake_up`; the time-step limiter's wake-up, SWIFT's ``timestep_sync_part``).
     """
 
     particles: dict[str, ParticleSet]
@@ -80,6 +84,32 @@ class StepContext:
     energy_gained: float = 0.0
     energy_lost: float = 0.0
     conversions: list[Conversion] = field(default_factory=list)
+    models: dict[str, Any] = field(default_factory=dict)
+    tallies: dict[str, float] = field(default_factory=dict)
+    wake: dict[str, list] = field(default_factory=dict)
+    clock: Any = None
+
+    def age(self, birth_time) -> np.ndarray:
+        """Physical time (internal units) from ``birth_time`` (a time; the scale factor in cosmological runs) to
+        now."""
+        bt = np.asarray(birth_time, dtype=np.float64)
+        if self.clock is None or not self.clock.comoving:
+            return self.time - bt
+        return np.asarray(self.clock.physical_time(np.log(bt), np.full(bt.shape, np.log(self.time))))
+
+    def tally(self, name: str, value) -> None:
+        """Add ``value`` (internal units) to this step's total ``name`` (see :data:`TALLIES`)."""
+        if name not in TALLIES:
+            raise KeyError(f"unknown tally {name!r}; known: {sorted(TALLIES)}")
+        self.tallies[name] = self.tallies.get(name, 0.0) + float(value)
+
+    def wake_up(self, kind: str, index, time_bin: int | None = None) -> None:
+        """Cut the steps of particles ``index`` of ``kind`` so that they end within one step of bin ``time_bin``
+        from now; None: within the shortest step active now, i.e. at once (a particle heated by feedback must
+        not keep its long step: SWIFT's ``timestep_sync_part``).  Applied when the new steps are assigned."""
+        index = np.asarray(index, dtype=np.int64)
+        if index.size:
+            self.wake.setdefault(kind, []).append((index, None if time_bin is None else int(time_bin)))
 
     def add_energy(self, energy) -> None:
         """Record ``energy`` put into the gas (physical, internal units; a number or one value per particle,
@@ -143,6 +173,16 @@ class SubgridModel:
         """Take back :meth:`state` after a restart."""
 
 
+#: totals models report per step (:meth:`StepContext.tally`), internal units; name -> description
+TALLIES = {
+    "stellar_mass_formed": "mass of gas turned into stars",
+    "stars_formed": "number of star particles formed",
+    "feedback_energy": "energy injected into the gas by stellar feedback (also in E_gained)",
+    "metals_released": "metal mass given to the gas by stellar feedback",
+    "mass_returned": "mass returned from stars to the gas by stellar feedback",
+    "supernovae": "number of SN II exploded",
+}
+
 #: the families in the order the loop calls them
 FAMILIES = ("cooling", "star_formation", "feedback")
 #: parameter-file section of each family
@@ -189,7 +229,7 @@ def apply_models(models, particles, active, integrator, t: float, step: int, hyd
     dt = _OnDemand(step_lengths)  # computed only for the kinds a model asks for (none: nothing)
     a = clock.a(t)
     ctx = StepContext(particles, active, dt, clock.time_of(t), a, (1.0 / a - 1.0) if clock.comoving else 0.0, step,
-                      hydro)
+                      hydro, models={m.family: m for m in models}, clock=clock)
     for model in models:
         model.apply(ctx)
     return ctx

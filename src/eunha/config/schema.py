@@ -223,14 +223,60 @@ class StarFormationSection(_ModelSection):
     """Star formation (eunha.star_formation; paper section 5.2)."""
 
     _family = "star_formation"
-    model: str = Field("none", description="Star formation model (eunha.star_formation.MODELS); none: no stars form.")
+    model: str = Field(
+        "none", description="Star formation model (eunha.star_formation.MODELS); none: no stars form; katz92: the "
+        "paper's Katz (1992) recipe (eq. 30-32), which needs a cooling model and gas.",
+    )
+    density_threshold_nH_cm3: float | None = Field(
+        0.1, gt=0, description="Gas forms stars only above this n_H = X rho / m_H (cm^-3, physical; X is "
+        "Cooling.hydrogen_mass_fraction); null: no density criterion.",
+    )
+    overdensity_threshold: float | None = Field(
+        57.5, gt=0, description="Cosmological runs: gas forms stars only above this multiple of the mean baryon "
+        "density at that redshift; null: no overdensity criterion (ignored in non-cosmological runs).",
+    )
+    temperature_threshold_K: float | None = Field(
+        1.0e4, gt=0, description="Gas forms stars only below this temperature (K, from the cooling model's "
+        "molecular weight); null: no temperature criterion.",
+    )
+    converging_flow: bool = Field(True, description="Gas forms stars only where the velocity divergence is negative.")
+    efficiency: float = Field(
+        0.0333, gt=0, le=1, description="c* of P = 1 - exp(-c* dt / t_dyn), t_dyn = (G rho)^(-1/2) (paper eq. 30-32).",
+    )
+    seed: int = Field(1, ge=0, lt=2**31, description="Seed of the counter-based random stream (particle ID, step).")
 
 
 class FeedbackSection(_ModelSection):
     """Stellar feedback (eunha.feedback; paper section 5.3)."""
 
     _family = "feedback"
-    model: str = Field("none", description="Feedback model (eunha.feedback.MODELS); none: no feedback.")
+    model: str = Field(
+        "none", description="Feedback model (eunha.feedback.MODELS); none: no feedback; okamoto08: the paper's "
+        "stochastic SN II feedback with metal enrichment (eq. 33), for star particles with a birth time and mass.",
+    )
+    data_dir: str | None = Field(
+        None, description="Directory holding the yield (ww95_elements.csv) and lifetime "
+        "(tms_hpt2000_raiteri1996.csv) tables, directly or in yields/ and lifetimes/; null: $EUNHA_DATA_DIR, then "
+        "the user data directory.",
+    )
+    imf_min_mass: float = Field(0.1, gt=0, description="Lower mass limit of the Kroupa (2001) IMF (Msun).")
+    imf_max_mass: float = Field(100.0, gt=0, description="Upper mass limit of the Kroupa (2001) IMF (Msun).")
+    sn_min_mass: float = Field(8.0, gt=0, description="Least massive SN II progenitor (Msun).")
+    sn_max_mass: float = Field(100.0, gt=0, description="Most massive SN II progenitor (Msun).")
+    lifetimes: Literal["hpt2000", "raiteri1996"] = Field(
+        "hpt2000", description="Stellar lifetimes: Hurley, Pols & Tout (2000) main sequence, or Raiteri et al. (1996).",
+    )
+    energy_per_sn_erg: float = Field(1.0e51, gt=0, description="Energy of one SN II (erg).")
+    n_ngb: int = Field(
+        32, ge=1, le=1024, description="Gas neighbours of a star that share its energy, metals and ejecta "
+        "(SPH kernel weights over the n_ngb nearest).",
+    )
+    return_mass: bool = Field(True, description="Return the SN ejecta's mass from the star to the gas.")
+    max_star_timestep_Myr: float | None = Field(
+        1.0, gt=0, description="Largest step of a star particle while it still has SN II to come (resolves "
+        "the explosion time, eq. 33); null: no limit.",
+    )
+    seed: int = Field(2, ge=0, lt=2**31, description="Seed of the counter-based random stream of the explosions.")
 
 
 class HydroSection(_Section):

@@ -5,8 +5,9 @@
 
 from .base import FeedbackModel
 from .none import NoFeedback
+from .okamoto08 import Okamoto08Feedback
 
-__all__ = ["FeedbackModel", "NoFeedback", "MODELS"]
+__all__ = ["FeedbackModel", "NoFeedback", "Okamoto08Feedback", "MODELS"]
 
 #: registry of feedback models (``Feedback.model``)
-MODELS: dict[str, type[FeedbackModel]] = {"none": NoFeedback}
+MODELS: dict[str, type[FeedbackModel]] = {"none": NoFeedback, "okamoto08": Okamoto08Feedback}

@@ -98,6 +98,17 @@ class HydroScheme:
         """Kernel support radius of particles ``idx``, physical."""
         return gas.h[idx] * a
 
+    def set_mass_and_internal_energy(self, gas: ParticleSet, idx: np.ndarray, mass: np.ndarray, u: np.ndarray,
+                                     a: float = 1.0) -> None:
+        """Set new masses and physical u of particles ``idx`` (mass return from stars): the scheme keeps u
+        through the density change the new masses cause."""
+        raise NotImplementedError
+
+    def velocity_divergence(self, gas: ParticleSet, idx: np.ndarray, a: float = 1.0) -> np.ndarray:
+        """Divergence of the peculiar velocity, physical (per unit physical time), of particles ``idx`` at their
+        last density estimate."""
+        raise NotImplementedError
+
     def internal_energy_rate(self, gas: ParticleSet, idx: np.ndarray, a: float = 1.0) -> np.ndarray:
         """du/dt of the hydrodynamics at the last force computation (physical, per unit physical time):
         compression and dissipation; cooling models add their rate to it (GADGET, SWIFT)."""

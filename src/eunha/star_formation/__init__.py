@@ -4,9 +4,10 @@
 """
 
 from .base import StarFormationModel
+from .katz92 import Katz92StarFormation
 from .none import NoStarFormation
 
-__all__ = ["StarFormationModel", "NoStarFormation", "MODELS"]
+__all__ = ["StarFormationModel", "NoStarFormation", "Katz92StarFormation", "MODELS"]
 
 #: registry of star formation models (``StarFormation.model``)
-MODELS: dict[str, type[StarFormationModel]] = {"none": NoStarFormation}
+MODELS: dict[str, type[StarFormationModel]] = {"none": NoStarFormation, "katz92": Katz92StarFormation}

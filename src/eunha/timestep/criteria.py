@@ -73,8 +73,10 @@ class TimeStepper:
                 dt = np.minimum(dt, limit)
         return np.minimum(self.clock.timeline_step(dt, tau), tl.step_length(tl.max_bin))
 
-    def assign(self, particles: dict, active: dict[str, np.ndarray], ti_now) -> None:
-        """New steps for the active particles (they start at ``ti_now``)."""
+    def assign(self, particles: dict, active: dict[str, np.ndarray], ti_now, wake: dict | None = None) -> None:
+        """New steps for the active particles (they start at ``ti_now``); ``wake``: kind -> list of (indices, bin
+        or None) whose steps must end within a step of that bin (None: the shortest new step of this sync point),
+        requested by subgrid models (:meth:`eunha.subgrid.StepContext.wake_up`)."""
         tl = self.timeline
         ti = self.params.TimeIntegration
         dts = {k: self.criterion_steps(ps, active[k]) for k, ps in particles.items()}
@@ -91,6 +93,33 @@ class TimeStepper:
             ps.time_bin[act] = bins
             ps.ti_begin[act] = ti_now
             ps.ti_end[act] = ti_now + (np.int64(1) << bins)
+        if wake:
+            self._wake(particles, active, ti_now, wake)
+
+    def _wake(self, particles, active, ti_now, wake) -> None:
+        """Carry out the models' wake-up requests after the new steps are set (see :meth:`assign`)."""
+        tl = self.timeline
+        now_bins = [ps.time_bin[active[k]] for k, ps in particles.items() if active[k].size]
+        shortest = int(min(b.min() for b in now_bins)) if now_bins else 0
+        for kind, requests in wake.items():
+            ps = particles[kind]
+            is_active = np.zeros(ps.n, dtype=np.bool_)
+            is_active[active[kind]] = True
+            for idx, b in requests:
+                b = shortest if b is None else b
+                act = idx[is_active[idx]]
+                cut = act[ps.time_bin[act] > b]
+                ps.time_bin[cut] = b
+                ps.ti_end[cut] = ti_now + (np.int64(1) << np.int64(b))
+                sleeping = idx[~is_active[idx]]
+                sleeping = np.unique(sleeping[ps.time_bin[sleeping] > b])
+                if sleeping.size:
+                    gas = kind == "gas" and self.hydro is not None
+                    pairs = [(ps.data[v], ps.data[r]) for v, r in self.hydro.INTEGRATED] if gas else []
+                    wake_up(sleeping, np.full(sleeping.size, b, dtype=np.int64), ti_now, tl.t_begin, tl.dt_base,
+                            self.clock, ps.pos, ps.vel, ps.acc, ps.acc_hydro if gas else None, pairs, ps.ti_begin,
+                            ps.ti_end, ps.time_bin)
+                    self.woken_total += sleeping.size
 
     def _limit(self, gas, act: np.ndarray, bins: np.ndarray, ti_now) -> np.ndarray:
         """Saitoh & Makino limiter on the gas, over the force neighbour lists of this step."""

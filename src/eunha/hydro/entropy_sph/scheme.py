@@ -78,6 +78,9 @@ class EntropySPH(HydroScheme):
         FieldSpec("curl_v", np.float64, 1, None, _INVT, 0.0, "Magnitude of the SPH velocity curl"),
         FieldSpec("balsara", np.float64, 1, None, _NONE, 0.0, "Balsara shear-limiter factor (1 if off)", False,
                   default=1.0),
+        FieldSpec("u_hold", np.float64, 1, None, (2.0, 0.0, -2.0, 0.0), 0.0,
+                  "Physical u to impose at the next density estimate after a mass change (feedback's mass return; "
+                  "A depends on the density the new mass gives), NaN if none", default=np.nan),
     )
     INTEGRATED = (("entropy", "dentropy_dt"),)
     FINITE = ("acc", "acc_hydro", "dentropy_dt", "rho", "h")
@@ -242,6 +245,7 @@ class EntropySPH(HydroScheme):
             entropy_pred[:] = (g - 1.0) * gas.pending_internal_energy / (gas.rho / a**3) ** (g - 1.0)
             gas.entropy[:] = entropy_pred
             gas.pending_internal_energy = None
+        self._impose_held_energy(gas, active, entropy_pred, a)
         t2 = _time.perf_counter()
         state = self._predicted_state(gas, active, elapsed)
         state["h"][active] = gas.h[active]
@@ -299,6 +303,32 @@ class EntropySPH(HydroScheme):
     def add_physical_internal_energy(self, gas, idx, du, a=1.0):
         g = self.gamma
         gas.entropy[idx] += (g - 1.0) * np.asarray(du) / (gas.rho[idx] / a**3) ** (g - 1.0)
+
+    def velocity_divergence(self, gas, idx, a=1.0):
+        return gas.div_v[idx]  # computed in the physical frame from peculiar velocities (density loop)
+
+    def set_mass_and_internal_energy(self, gas, idx, mass, u, a=1.0):
+        """New masses and physical u of particles ``idx``.  A = (gamma - 1) u / rho^(gamma - 1) depends on the
+        density, which the new mass changes (its own kernel term, and its neighbours'), so u is held
+        (``u_hold``) and A set from it again with the particle's next density estimate; until then A is set
+        from the current density."""
+        gas.mass[idx] = mass
+        self.set_physical_internal_energy(gas, idx, u, a)
+        gas.u_hold[idx] = u
+
+    def _impose_held_energy(self, gas, active, entropy_pred, a) -> None:
+        """A from the held u and the new density for active particles after a mass change (the half-step A is
+        shifted with the predicted one, so the kicks go on from it)."""
+        hold = gas.u_hold[active]
+        now = np.isfinite(hold)
+        if not now.any():
+            return
+        sel = active[now]
+        g = self.gamma
+        target = (g - 1.0) * hold[now] / (gas.rho[sel] / a**3) ** (g - 1.0)
+        gas.entropy[sel] += target - entropy_pred[sel]
+        entropy_pred[sel] = target
+        gas.u_hold[sel] = np.nan
 
     def internal_energy_rate(self, gas, idx, a=1.0):
         """du/dt = rho^(gamma-1) / (gamma-1) dA/dt - (P / rho) div v (physical; div v peculiar)."""
