@@ -259,81 +259,332 @@ def _cooling_times(tabs, log_nH, u, Z_ratio, z, exposed, X, gamma, T_lo, T_hi):
     return out
 
 
-#: axes of the tabulated update (the paper's eq. 34 map, stored as u0 -> u(dt) so that a particle needs no T(u)):
-#: log n_H every 0.1 dex, log u every 0.02 dex (0.02 dex in T at fixed mu), Z / Z_sun at these nodes (clamped
-#: above the last)
+#: lattice of the tabulated (``table``) integrator: log n_H every 0.1 dex over the CLOUDY tables' range (outside
+#: it the time scales as 1 / n_H, exactly as the rates do there), log u every 0.02 dex, Z / Z_sun at these nodes
+#: (clamped above the last); the cells of one (n_H, Z) column are computed in blocks of TABLE_BLOCK, each cell's
+#: crossing time by Simpson's rule on TABLE_SIMPSON intervals in ln u
 TABLE_DLOG_NH = 0.1
+TABLE_LOG_NH = (-10.0, 4.0)
 TABLE_DLOG_U = 0.02
 TABLE_Z_NODES = np.array([0.0, 0.1, 0.3, 1.0, 3.0, 10.0])
+TABLE_BLOCK = 8
+TABLE_SIMPSON = 4
+#: kinds of lattice cell: the net rate has one sign throughout (crossing time tabulated), a stable equilibrium
+#: (approached from either side), an unstable one (left on either side), no rate at all
+CELL_MONOTONE, CELL_SINK, CELL_SOURCE, CELL_FROZEN = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _net_rate_at_u(tabs, log_nH, u, Z_ratio, z, exposed, X, gamma, T_lo, T_hi):
+    """Radiative du/dt [erg/g/s] of gas with specific internal energy u [erg/g] (T clamped to [T_lo, T_hi])."""
+    T = _T_of_u(tabs, log_nH, u, z, exposed, X, gamma, T_lo, T_hi)
+    return _rate(tabs, log_nH, T, Z_ratio, z, exposed, X)
+
+
+@njit(cache=True)
+def _root_in_u(tabs, log_nH, ua, ub, La, Z_ratio, z, exposed, X, gamma, T_lo, T_hi):
+    """u between ua and ub where the net rate changes sign (it is La at ua): bisection in ln u to 1e-13."""
+    a, b = math.log(ua), math.log(ub)
+    pa = La > 0.0
+    for _ in range(48):
+        m = 0.5 * (a + b)
+        Lm = _net_rate_at_u(tabs, log_nH, math.exp(m), Z_ratio, z, exposed, X, gamma, T_lo, T_hi)
+        if Lm == 0.0:
+            return math.exp(m)
+        if (Lm > 0.0) == pa:
+            a = m
+        else:
+            b = m
+    return math.exp(0.5 * (a + b))
 
 
 @njit(cache=True, parallel=True)
-def _table_fill(tabs, table, ii, jj, kk, lognH0, logu0, Z_nodes, z, exposed, X, gamma, dt, n_sub, T_lo, T_hi):
-    """log10 u(dt) [erg/g] at the nodes (ii, jj, kk) of ``table`` (axes log n_H, log u, Z) from the paper's
-    sub-steps in T (no hydro source)."""
-    for q in prange(ii.shape[0]):
-        i, j, k = ii[q], jj[q], kk[q]
+def _table_fill(tabs, node_L, cell_t, cell_b, cell_kind, cell_root, done, blocks, lognH0, logu0, Z_nodes, z,
+                exposed, X, gamma, T_lo, T_hi):
+    """Compute the lattice blocks ``blocks`` (flat indices of ``done``, shape (n_nH, n_blocks, n_Z)): the net
+    rate at their u nodes, and for each cell its kind and either the time to cross it (monotone cells, Simpson in
+    ln u of 1 / |d ln u / dt|) with the exponent of the power law in u through its end rates (the shape of the
+    time inside the cell), or the equilibrium u in it (bisection)."""
+    n_nH, n_u, n_Z = node_L.shape
+    n_b = done.shape[1]
+    m2 = 2 * TABLE_SIMPSON
+    h = TABLE_DLOG_U * math.log(10.0)
+    for q in prange(blocks.shape[0]):
+        i, rest = divmod(blocks[q], n_b * n_Z)
+        b, k = divmod(rest, n_Z)
         log_nH = lognH0 + i * TABLE_DLOG_NH
-        T0 = _T_of_u(tabs, log_nH, 10.0 ** (logu0 + j * TABLE_DLOG_U), z, exposed, X, gamma, T_lo, T_hi)
-        T = _substeps(tabs, log_nH, T0, Z_nodes[k], z, exposed, X, gamma, 0.0, dt, n_sub, T_lo, T_hi)
-        table[i, j, k] = math.log10(_u_of_T(tabs, log_nH, T, z, exposed, X, gamma))
+        Zr = Z_nodes[k]
+        j0 = b * TABLE_BLOCK
+        j1 = min(j0 + TABLE_BLOCK, n_u - 1)  # cells j0 .. j1-1, nodes j0 .. j1
+        for j in range(j0, j1 + 1):
+            node_L[i, j, k] = _net_rate_at_u(tabs, log_nH, 10.0 ** (logu0 + j * TABLE_DLOG_U), Zr, z, exposed, X,
+                                             gamma, T_lo, T_hi)
+        us = np.empty(m2 + 1)
+        Ls = np.empty(m2 + 1)
+        for j in range(j0, j1):
+            for s in range(m2 + 1):
+                us[s] = 10.0 ** (logu0 + (j + s / m2) * TABLE_DLOG_U)
+            Ls[0], Ls[m2] = node_L[i, j, k], node_L[i, j + 1, k]
+            for s in range(1, m2):
+                Ls[s] = _net_rate_at_u(tabs, log_nH, us[s], Zr, z, exposed, X, gamma, T_lo, T_hi)
+            lo, hi = Ls[0], Ls[m2]
+            monotone = (lo > 0.0 and hi > 0.0) or (lo < 0.0 and hi < 0.0)
+            if monotone:
+                for s in range(1, m2):
+                    if (Ls[s] > 0.0) != (lo > 0.0) or Ls[s] == 0.0:
+                        monotone = False
+                        break
+            cell_t[i, j, k] = np.nan
+            cell_b[i, j, k] = 0.0
+            cell_root[i, j, k] = np.nan
+            if monotone:
+                acc = 0.0
+                for s in range(m2 + 1):
+                    wgt = 1.0 if s == 0 or s == m2 else (4.0 if s % 2 == 1 else 2.0)
+                    acc += wgt * us[s] / abs(Ls[s])
+                cell_t[i, j, k] = acc * h / (3.0 * m2)
+                cell_b[i, j, k] = h - math.log(hi / lo)  # (1 - alpha) h for L ~ u^alpha
+                cell_kind[i, j, k] = CELL_MONOTONE
+            elif lo == 0.0 and hi == 0.0:
+                cell_kind[i, j, k] = CELL_FROZEN
+            elif hi < 0.0 or lo > 0.0:
+                # a stable equilibrium: cooling above it, heating below; the highest one seen from above
+                # (cooling at the top), else the lowest one seen from below
+                if hi < 0.0:
+                    s = m2
+                    while s > 0 and Ls[s - 1] < 0.0:
+                        s -= 1
+                    # the sign changes between samples s-1 (>= 0) and s (< 0)
+                    r = us[s - 1] if Ls[s - 1] == 0.0 else _root_in_u(tabs, log_nH, us[s], us[s - 1], Ls[s], Zr,
+                                                                        z, exposed, X, gamma, T_lo, T_hi)
+                else:
+                    s = 0
+                    while s < m2 and Ls[s + 1] > 0.0:
+                        s += 1
+                    r = us[s + 1] if Ls[s + 1] == 0.0 else _root_in_u(tabs, log_nH, us[s], us[s + 1], Ls[s], Zr,
+                                                                        z, exposed, X, gamma, T_lo, T_hi)
+                cell_root[i, j, k] = r
+                cell_kind[i, j, k] = CELL_SINK
+            else:
+                # lo <= 0 <= hi: an unstable equilibrium (heating above, cooling below), left on either side
+                s = 0
+                while s < m2 - 1 and not Ls[s + 1] > 0.0:
+                    s += 1
+                if Ls[s] == 0.0 or not Ls[s + 1] > 0.0:
+                    r = us[s] if Ls[s] == 0.0 else us[s + 1]
+                else:
+                    r = _root_in_u(tabs, log_nH, us[s], us[s + 1], Ls[s], Zr, z, exposed, X, gamma, T_lo, T_hi)
+                cell_root[i, j, k] = r
+                cell_kind[i, j, k] = CELL_SOURCE
+        done[i, b, k] = True
+
+
+@njit(cache=True)
+def _cell_fraction(bh, f):
+    """Fraction of a monotone cell's crossing time spent between its lower node and the fraction f (in log u) of
+    the cell, for du/dt a power law in u through the end rates: expm1(bh f) / expm1(bh)."""
+    if abs(bh) < 1e-9:
+        return f
+    return math.expm1(bh * f) / math.expm1(bh)
+
+
+@njit(cache=True)
+def _cell_position(bh, F):
+    """Inverse of :func:`_cell_fraction`: the fraction in log u where the time fraction is F."""
+    if abs(bh) < 1e-9:
+        return F
+    return min(max(math.log1p(F * math.expm1(bh)) / bh, 0.0), 1.0)
+
+
+@njit(cache=True)
+def _advance(node_L, cell_t, cell_b, cell_kind, cell_root, done, i, k, logu0, lu, dt):
+    """log10 u after the time dt [s] of gas at log10 u = ``lu`` in the lattice column (i, k): the time to
+    cross each cell is tabulated, so the particle walks through the cells until dt is used up and stops inside
+    the last one where the time spent in it, on the cell's power-law shape, equals what is left; a stable
+    equilibrium is approached as u_eq + (u - u_eq) exp(-|L_node| t / |u_node - u_eq|) (exact for du/dt linear
+    between the equilibrium and the cell's node on the particle's side) and never crossed.  Returns
+    (log10 u, -1), or (nan, block) if the walk reached a block not yet computed."""
+    n_u = node_L.shape[1]
+    pos = (lu - logu0) / TABLE_DLOG_U
+    j = min(max(int(pos), 0), n_u - 2)
+    f = min(max(pos - j, 0.0), 1.0)
+    t = dt
+    while True:
+        b = j // TABLE_BLOCK
+        if not done[i, b, k]:
+            return np.nan, b
+        kind = cell_kind[i, j, k]
+        if kind == CELL_MONOTONE:
+            Y = cell_t[i, j, k]
+            bh = cell_b[i, j, k]
+            F = _cell_fraction(bh, f)
+            if node_L[i, j, k] < 0.0:  # cooling: towards the lower node
+                tau = Y * F
+                if tau >= t:
+                    f = _cell_position(bh, (tau - t) / Y)
+                    break
+                t -= tau
+                if j == 0:
+                    f = 0.0
+                    break
+                j -= 1
+                f = 1.0
+            else:  # heating: towards the upper node
+                tau = Y * (1.0 - F)
+                if tau >= t:
+                    f = _cell_position(bh, F + t / Y)
+                    break
+                t -= tau
+                if j == n_u - 2:
+                    f = 1.0
+                    break
+                j += 1
+                f = 0.0
+        elif kind == CELL_FROZEN:
+            break
+        else:
+            r = cell_root[i, j, k]
+            u_lo = 10.0 ** (logu0 + j * TABLE_DLOG_U)
+            u_hi = 10.0 ** (logu0 + (j + 1) * TABLE_DLOG_U)
+            u = 10.0 ** (logu0 + (j + f) * TABLE_DLOG_U)
+            if u > r:
+                u_b, L_b = u_hi, node_L[i, j + 1, k]
+            elif u < r:
+                u_b, L_b = u_lo, node_L[i, j, k]
+            else:
+                break
+            lam = abs(L_b) / abs(u_b - r) if u_b != r else 0.0
+            if kind == CELL_SINK:
+                return math.log10(r + (u - r) * math.exp(-lam * t)), -1
+            # an unstable equilibrium: away from it, into the neighbouring cell with the time left
+            if lam == 0.0:
+                break
+            t_exit = math.log((u_b - r) / (u - r)) / lam
+            if t_exit >= t:
+                return math.log10(r + (u - r) * math.exp(lam * t)), -1
+            t -= t_exit
+            if u > r:
+                if j == n_u - 2:
+                    f = 1.0
+                    break
+                j += 1
+                f = 0.0
+            else:
+                if j == 0:
+                    f = 0.0
+                    break
+                j -= 1
+                f = 1.0
+    return logu0 + (j + f) * TABLE_DLOG_U, -1
 
 
 @njit(cache=True, parallel=True)
-def _table_lookup(table, xi, xj, xk):
-    """Trilinear interpolation of ``table`` at fractional node coordinates (xi, xj, xk) (within the table)."""
-    n = xi.shape[0]
-    out = np.empty(n)
-    for q in prange(n):
-        i, j, k = int(xi[q]), int(xj[q]), int(xk[q])
-        fi, fj, fk = xi[q] - i, xj[q] - j, xk[q] - k
+def _table_step(node_L, cell_t, cell_b, cell_kind, cell_root, done, lu_floor, lu_ceil, lognH0, logu0, Z_nodes,
+                sel, log_nH, u, Z, dt, out, missing):
+    """u after dt of the particles ``sel``: for each of the (up to 4) lattice columns around the particle's
+    (log n_H, Z) the column's exact-time walk (:func:`_advance`) over dt n_H / n_H,node (the rates per n_H^2 being
+    those of the node, the time scales as 1 / n_H), the results interpolated bilinearly in log u; ``missing[q]``
+    is the flat index of a block that is not computed yet (the particle is then left for a second pass), else -1."""
+    n_nH, n_u, n_Z = node_L.shape
+    n_b = done.shape[1]
+    for q in prange(sel.shape[0]):
+        p = sel[q]
+        xi = min(max((log_nH[p] - lognH0) / TABLE_DLOG_NH, 0.0), n_nH - 1.0)
+        i0 = min(int(xi), n_nH - 2)
+        fi = xi - i0
+        zc = min(max(Z[p], 0.0), Z_nodes[n_Z - 1])
+        k0 = 0
+        while k0 < n_Z - 2 and zc >= Z_nodes[k0 + 1]:
+            k0 += 1
+        fk = min((zc - Z_nodes[k0]) / (Z_nodes[k0 + 1] - Z_nodes[k0]), 1.0)
+        lu0 = math.log10(u[p])
         acc = 0.0
+        miss = -1
         for a in range(2):
             wa = fi if a else 1.0 - fi
-            for b in range(2):
-                wb = fj if b else 1.0 - fj
-                for c in range(2):
-                    wc = fk if c else 1.0 - fk
-                    w = wa * wb * wc
-                    if w != 0.0:
-                        acc += w * table[i + a, j + b, k + c]
-        out[q] = acc
-    return out
+            if wa == 0.0:
+                continue
+            i = i0 + a
+            dt_i = dt[p] * 10.0 ** (log_nH[p] - (lognH0 + i * TABLE_DLOG_NH))
+            lu = min(max(lu0, lu_floor[i]), lu_ceil[i])
+            for c in range(2):
+                wc = fk if c else 1.0 - fk
+                if wc == 0.0:
+                    continue
+                k = k0 + c
+                lu1, blk = _advance(node_L, cell_t, cell_b, cell_kind, cell_root, done, i, k, logu0, lu, dt_i)
+                if blk >= 0:
+                    miss = (i * n_b + blk) * n_Z + k
+                    break
+                acc += wa * wc * min(max(lu1, lu_floor[i]), lu_ceil[i])
+            if miss >= 0:
+                break
+        missing[q] = miss
+        if miss < 0:
+            out[p] = 10.0 ** acc
 
 
-class _StepTable:
-    """The tabulated update of one step size, redshift and UV state: log u(dt) on a fixed lattice of
-    (log n_H, log u, Z / Z_sun) nodes, each node computed when a particle first needs it (NaN until then)."""
+@njit(cache=True, parallel=True)
+def _table_bounds(tabs, lognH0, n_nH, z, exposed, X, gamma, T_lo, T_hi):
+    """log10 u at T_lo and T_hi at each n_H node."""
+    lo = np.empty(n_nH)
+    hi = np.empty(n_nH)
+    for i in prange(n_nH):
+        log_nH = lognH0 + i * TABLE_DLOG_NH
+        lo[i] = math.log10(_u_of_T(tabs, log_nH, T_lo, z, exposed, X, gamma))
+        hi[i] = math.log10(_u_of_T(tabs, log_nH, T_hi, z, exposed, X, gamma))
+    return lo, hi
 
-    def __init__(self, log_nH_range, u_range):
-        self.lognH0 = math.floor(log_nH_range[0] / TABLE_DLOG_NH) * TABLE_DLOG_NH
-        n_nH = int(round((log_nH_range[1] - self.lognH0) / TABLE_DLOG_NH)) + 2
-        self.logu0 = math.floor(math.log10(u_range[0]) / TABLE_DLOG_U) * TABLE_DLOG_U
-        n_u = int(math.ceil((math.log10(u_range[1]) - self.logu0) / TABLE_DLOG_U)) + 2
-        self.table = np.full((n_nH, n_u, TABLE_Z_NODES.size), np.nan)
-        self.log_nH_max = self.lognH0 + (n_nH - 2) * TABLE_DLOG_NH
 
-    def covers(self, log_nH) -> bool:
-        return bool(np.all(log_nH >= self.lognH0) and np.all(log_nH <= self.log_nH_max))
+class _CoolingTimeTable:
+    """The tabulated integrator of one redshift and UV state (Townsend 2009's exact integration on a lattice):
+    per (log n_H, Z) column, the net rate at u nodes 0.02 dex apart and the time to cross each cell between
+    them (or the equilibrium in it).  A step walks the particle through the cells for its dt, so the same
+    tabulated times are used whichever step sizes the run takes and interpolation errors do not add up from
+    step to step.  Blocks of cells are computed when a particle first reaches them (a static run computes the
+    few blocks its gas passes through)."""
 
-    def evaluate(self, tabs, log_nH, u, Z, z, exposed, X, gamma, dt, n_sub, T_lo, T_hi) -> np.ndarray:
-        """u(dt) [erg/g] of particles at (log_nH, u, Z) (one dt, z and UV state)."""
-        _, n_u, n_Z = self.table.shape
-        xi = (log_nH - self.lognH0) / TABLE_DLOG_NH
-        xj = np.clip((np.log10(u) - self.logu0) / TABLE_DLOG_U, 0.0, n_u - 1.000001)
-        zc = np.clip(Z, 0.0, TABLE_Z_NODES[-1])
-        k = np.clip(np.searchsorted(TABLE_Z_NODES, zc, side="right") - 1, 0, n_Z - 2)
-        xk = np.minimum(k + (zc - TABLE_Z_NODES[k]) / (TABLE_Z_NODES[k + 1] - TABLE_Z_NODES[k]), n_Z - 1.000001)
-        i0, j0, k0 = xi.astype(np.int64), xj.astype(np.int64), xk.astype(np.int64)
-        base = (i0 * n_u + j0) * n_Z + k0
-        flat = np.concatenate([base + (a * n_u + b) * n_Z + c for a in (0, 1) for b in (0, 1) for c in (0, 1)])
-        missing = np.unique(flat[np.isnan(self.table.ravel()[flat])])
-        if missing.size:
-            mi, rest = np.divmod(missing, n_u * n_Z)
-            mj, mk = np.divmod(rest, n_Z)
-            _table_fill(tabs, self.table, mi, mj, mk, self.lognH0, self.logu0, TABLE_Z_NODES, z, exposed, X, gamma,
-                        dt, n_sub, T_lo, T_hi)
-        return 10.0 ** _table_lookup(self.table, xi, xj, xk)
+    def __init__(self, tabs, z, exposed, X, gamma, T_lo, T_hi):
+        self.tabs, self.z, self.exposed, self.X, self.gamma = tabs, z, bool(exposed), X, gamma
+        self.T_lo, self.T_hi = T_lo, T_hi
+        self.lognH0 = TABLE_LOG_NH[0]
+        n_nH = int(round((TABLE_LOG_NH[1] - TABLE_LOG_NH[0]) / TABLE_DLOG_NH)) + 1
+        # the u axis spans [T_lo, T_hi] at either extreme of mu (neutral, fully ionised)
+        y = (1.0 - X) / (4.0 * X)
+        kT = BOLTZMANN_ERG_PER_K / ((gamma - 1.0) * PROTON_MASS_G)
+        u_lo, u_hi = kT * T_lo * X * (1.0 + y), kT * T_hi * X * (2.0 + 3.0 * y)
+        self.logu0 = math.floor(math.log10(u_lo) / TABLE_DLOG_U) * TABLE_DLOG_U
+        n_u = int(math.ceil((math.log10(u_hi) - self.logu0) / TABLE_DLOG_U)) + 2
+        n_b = (n_u - 2) // TABLE_BLOCK + 1
+        shape = (n_nH, n_u, TABLE_Z_NODES.size)
+        self.node_L = np.zeros(shape)
+        self.cell_t = np.full(shape, np.nan)
+        self.cell_b = np.zeros(shape)
+        self.cell_kind = np.zeros(shape, dtype=np.int8)
+        self.cell_root = np.full(shape, np.nan)
+        self.done = np.zeros((n_nH, n_b, TABLE_Z_NODES.size), dtype=np.bool_)
+        self.lu_floor, self.lu_ceil = _table_bounds(tabs, self.lognH0, n_nH, z, self.exposed, X, gamma, T_lo, T_hi)
+        self.blocks_computed = 0
+
+    def advance(self, log_nH, u, Z, dt) -> np.ndarray:
+        """u after dt [s] of particles at (log_nH, u [erg/g], Z / Z_sun)."""
+        out = np.empty_like(u)
+        sel = np.arange(u.size)
+        missing = np.empty(u.size, dtype=np.int64)
+        while sel.size:
+            _table_step(self.node_L, self.cell_t, self.cell_b, self.cell_kind, self.cell_root, self.done,
+                        self.lu_floor, self.lu_ceil, self.lognH0, self.logu0, TABLE_Z_NODES, sel, log_nH, u, Z, dt,
+                        out, missing[:sel.size])
+            left = missing[:sel.size] >= 0
+            if not left.any():
+                break
+            blocks = np.unique(missing[:sel.size][left])
+            _table_fill(self.tabs, self.node_L, self.cell_t, self.cell_b, self.cell_kind, self.cell_root, self.done,
+                        blocks, self.lognH0, self.logu0, TABLE_Z_NODES, self.z, self.exposed, self.X, self.gamma,
+                        self.T_lo, self.T_hi)
+            self.blocks_computed += blocks.size
+            sel = sel[left]
+        return out
 
 
 class CloudyCooling(CoolingModel):
@@ -344,7 +595,7 @@ class CloudyCooling(CoolingModel):
     def __init__(self, section, params):
         super().__init__(section, params)
         self.tables = None
-        self._step_tables, self._table_z = {}, None
+        self._time_tables, self._table_z = {}, None
         length, mass, velocity = unit_triplet(params.Units)
         c = params.Cosmology
         if c.enabled and c.h_scaled_units:  # internal lengths and masses carry 1/h
@@ -403,29 +654,24 @@ class CloudyCooling(CoolingModel):
         ctx.add_energy(gas.mass[idx] * (u_new_int - u_old_int))
 
     def _tabulated(self, log_nH, u, Z, z, exposed, dt) -> np.ndarray:
-        """The paper's tabulated eq. 34: one table per (step size, redshift, UV state), kept while the redshift
-        stays (static runs: for the whole run)."""
-        X, gamma = self.tables.hydrogen_mass_fraction, self.gamma
+        """The tabulated integrator: one lattice per UV state, kept while the redshift stays (static runs: for
+        the whole run)."""
         if self._table_z != z:
-            self._step_tables, self._table_z = {}, z
-        # the table's u axis spans the tables' T range at either extreme of mu
-        y = (1.0 - X) / (4.0 * X)
-        kT = BOLTZMANN_ERG_PER_K / ((gamma - 1.0) * PROTON_MASS_G)
-        u_range = (kT * self.T_lo * X * (1.0 + y), kT * self.T_hi * X * (2.0 + 3.0 * y))
+            self._time_tables, self._table_z = {}, z
         u_new = np.empty_like(u)
-        for step in np.unique(dt):
-            for uv in (False, True):
-                sel = np.flatnonzero((dt == step) & (exposed == uv))
-                if sel.size == 0:
-                    continue
-                key = (float(step), uv)
-                table = self._step_tables.get(key)
-                if table is None or not table.covers(log_nH[sel]):
-                    lo = min(float(log_nH[sel].min()), table.lognH0 if table else np.inf)
-                    hi = max(float(log_nH[sel].max()), table.log_nH_max if table else -np.inf)
-                    table = self._step_tables[key] = _StepTable((lo, hi), u_range)
-                u_new[sel] = table.evaluate(self._tabs, log_nH[sel], u[sel], Z[sel], z, uv, X, gamma, float(step),
-                                            int(self.section.substeps), self.T_lo, self.T_hi)
+        for uv in (False, True):
+            sel = np.flatnonzero(exposed == uv)
+            if sel.size == 0:
+                continue
+            table = self._time_tables.get(uv)
+            if table is None:
+                table = self._time_tables[uv] = _CoolingTimeTable(self._tabs, z, uv, self.tables.hydrogen_mass_fraction,
+                                                                   self.gamma, self.T_lo, self.T_hi)
+            if sel.size == u.size:
+                u_new[:] = table.advance(log_nH, u, Z, dt)
+            else:
+                u_new[sel] = table.advance(np.ascontiguousarray(log_nH[sel]), np.ascontiguousarray(u[sel]),
+                                           np.ascontiguousarray(Z[sel]), np.ascontiguousarray(dt[sel]))
         return u_new
 
     def timestep(self, ps, idx, a):
