@@ -213,7 +213,7 @@ class Diagnostics:
         self._sfr_log.write(
             f"{step} {self.clock.time_of(t):.10g} {z:.8g} {sfr:.8g} {tl['stellar_mass_formed'] * msun:.10g} "
             f"{int(tl['stars_formed'])} {n_stars} {m_stars:.10g} {tl['feedback_energy'] * erg:.10g} "
-            f"{tl['metals_released'] * msun:.10g} {tl['mass_returned'] * msun:.10g} {int(tl['supernovae'])}\n")
+            f"{tl['metals_released'] * msun:.10g} {tl['mass_returned'] * msun:.10g} {tl['supernovae']:.10g}\n")
 
     def eta(self, wall: float, frac: float) -> float:
         """Wall seconds to the end at the rate measured since the first step (numba compilation, which

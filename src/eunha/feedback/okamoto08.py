@@ -15,8 +15,8 @@ the energy, metals and mass a population delivers are exactly its budget (the dr
 and their expectation in time follows the SN II rate.  The random number is a function of the star's ID, the
 integer time of its step end and ``seed`` (:mod:`eunha.rng`).
 
-Distribution (the paper's "SPH-like scheme"): the ``n_ngb`` nearest gas particles of the star (the kernel's
-support h_s is the distance to the n_ngb-th, as for the gas) receive the fractions w_j = m_j W(r_j, h_s) / sum_k
+Distribution (the paper's "SPH-like scheme"): the ``n_ngb`` nearest gas particles of the star (and any tied with
+the n_ngb-th; the kernel's support h_s lies just beyond the n_ngb-th distance) receive the fractions w_j = m_j W(r_j, h_s) / sum_k
 m_k W(r_k, h_s) of the energy, metals and ejecta.  A gas particle of mass m, velocity v, specific energy u and
 metallicity Z that receives energy dE, ejecta dm (moving with the star's velocity v_s) and metals dm_Z becomes
 
@@ -53,39 +53,47 @@ __all__ = ["Okamoto08Feedback", "SN_STATE"]
 #: 1 once a star particle has released all its SN II (its feedback state; restarts keep it)
 SN_STATE = FieldSpec("sn_done", np.int8, 1, "SNIIDone", (0.0, 0.0, 0.0, 0.0), 0.0,
                      "1 once the star particle has released the energy, metals and ejecta of all its SN II")
-#: extra gas neighbours searched beyond n_ngb, for those converted into stars in the same step
-_SPARE = 8
+#: extra gas neighbours searched beyond 2 n_ngb (tied shells, particles converted into stars in the same step)
+_SPARE = 16
 _LIFETIME_COLUMNS = {"hpt2000": "t_MS_HPT00_Myr", "raiteri1996": "t_RVN96_Myr"}
 
 
 @njit(cache=True)
 def _kernel_weights(dist, nb, skip, mass, n_ngb, ndim):
-    """Per star (row): the kernel support h (distance to the n_ngb-th nearest usable gas particle) and the
-    normalised weights m_j W(r_j, h) / sum m_k W over the usable neighbours (0 for skipped and farther ones).
-    A star whose only usable neighbours sit at h (all weights 0) shares equally among them."""
+    """Per star (row, neighbours sorted by distance): normalised weights m_j W(r_j, h) / sum_k m_k W(r_k, h)
+    over the usable gas neighbours (0 for skipped ones).  The support h lies halfway between the distance d_N of
+    the n_ngb-th nearest usable particle and the next larger distance, so that every particle at d_N gets a
+    share (on a lattice whole shells are tied; with h = d_N they would all get W = 0); if the search holds no
+    larger distance, h = 1.1 d_N."""
     ns, k = dist.shape
     w = np.zeros((ns, k))
     for s in range(ns):
         used = 0
+        d_n = -1.0
         h = 0.0
         for q in range(k):
-            if not skip[nb[s, q]]:
+            if skip[nb[s, q]]:
+                continue
+            if d_n < 0.0:
                 used += 1
-                h = dist[s, q]
                 if used == n_ngb:
-                    break
+                    d_n = dist[s, q]
+            elif dist[s, q] > d_n:
+                h = 0.5 * (d_n + dist[s, q])
+                break
+        if d_n < 0.0:  # fewer usable neighbours than n_ngb: all of them
+            for q in range(k):
+                if not skip[nb[s, q]]:
+                    d_n = dist[s, q]
+        if h <= 0.0:
+            h = 1.1 * d_n if d_n > 0.0 else 1.0
         total = 0.0
         for q in range(k):
             j = nb[s, q]
-            if skip[j] or dist[s, q] > h:
+            if skip[j] or dist[s, q] > d_n:
                 continue
-            w[s, q] = mass[j] * kernel_w(dist[s, q], h, ndim) if h > 0 else mass[j]
+            w[s, q] = mass[j] * kernel_w(dist[s, q], h, ndim)
             total += w[s, q]
-        if total <= 0.0:
-            for q in range(k):
-                if not skip[nb[s, q]] and dist[s, q] <= h:
-                    w[s, q] = 1.0
-                    total += 1.0
         for q in range(k):
             w[s, q] = w[s, q] / total if total > 0 else 0.0
     return w
@@ -196,7 +204,7 @@ class Okamoto08Feedback(FeedbackModel):
         n_ngb = min(self.section.n_ngb, int(gas.n - skip.sum()))
         if n_ngb <= 0:
             return
-        k = min(gas.n, self.section.n_ngb + _SPARE + int(skip.sum() > 0) * 8)
+        k = min(gas.n, 2 * self.section.n_ngb + _SPARE)  # room for tied shells and skipped particles
         tree = build_tree(gas.pos, ndim=self.ndim, box=self.box, periodic=self.periodic, leaf_size=8)
         dist, nb = knn_points(tree, stars.pos[sel], k)
         w = _kernel_weights(dist, nb, skip, gas.mass, n_ngb, self.ndim)

@@ -104,6 +104,10 @@ class HydroScheme:
         through the density change the new masses cause."""
         raise NotImplementedError
 
+    def sound_speed(self, gas: ParticleSet, idx: np.ndarray, a: float = 1.0) -> np.ndarray:
+        """Physical sound speed of particles ``idx`` from their present state (stored density)."""
+        raise NotImplementedError
+
     def velocity_divergence(self, gas: ParticleSet, idx: np.ndarray, a: float = 1.0) -> np.ndarray:
         """Divergence of the peculiar velocity, physical (per unit physical time), of particles ``idx`` at their
         last density estimate."""

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .limiter import MAX_BIN_DIFFERENCE, limit_active_bins, wake_up, wake_up_targets
+from .limiter import MAX_BIN_DIFFERENCE, limit_active_bins, restart_step_now, wake_up, wake_up_targets
 
 __all__ = ["TimeStepper"]
 
@@ -76,7 +76,9 @@ class TimeStepper:
     def assign(self, particles: dict, active: dict[str, np.ndarray], ti_now, wake: dict | None = None) -> None:
         """New steps for the active particles (they start at ``ti_now``); ``wake``: kind -> list of (indices, bin
         or None) whose steps must end within a step of that bin (None: the shortest new step of this sync point),
-        requested by subgrid models (:meth:`eunha.subgrid.StepContext.wake_up`)."""
+        requested by subgrid models (:meth:`eunha.subgrid.StepContext.wake_up`): gas steps are also capped by the
+        Courant step of the particles' present state; an inactive particle's step ends now and a new one starts
+        (:func:`eunha.timestep.limiter.restart_step_now`)."""
         tl = self.timeline
         ti = self.params.TimeIntegration
         dts = {k: self.criterion_steps(ps, active[k]) for k, ps in particles.items()}
@@ -105,21 +107,35 @@ class TimeStepper:
             ps = particles[kind]
             is_active = np.zeros(ps.n, dtype=np.bool_)
             is_active[active[kind]] = True
+            gas = kind == "gas" and self.hydro is not None
             for idx, b in requests:
-                b = shortest if b is None else b
-                act = idx[is_active[idx]]
-                cut = act[ps.time_bin[act] > b]
-                ps.time_bin[cut] = b
-                ps.ti_end[cut] = ti_now + (np.int64(1) << np.int64(b))
-                sleeping = idx[~is_active[idx]]
-                sleeping = np.unique(sleeping[ps.time_bin[sleeping] > b])
-                if sleeping.size:
-                    gas = kind == "gas" and self.hydro is not None
+                idx = np.unique(idx)
+                allowed = np.full(idx.size, shortest if b is None else b, dtype=np.int64)
+                if gas:  # the Courant step of the particle's new state: its sound speed may have jumped
+                    allowed = np.minimum(allowed, self._courant_bins_now(ps, idx, ti_now))
+                act = is_active[idx]
+                cut = act & (ps.time_bin[idx] > allowed)
+                ps.time_bin[idx[cut]] = allowed[cut]
+                ps.ti_end[idx[cut]] = ti_now + (np.int64(1) << allowed[cut])
+                sleep = ~act
+                if sleep.any():  # their steps end now and new ones start (SWIFT's timestep_sync)
                     pairs = [(ps.data[v], ps.data[r]) for v, r in self.hydro.INTEGRATED] if gas else []
-                    wake_up(sleeping, np.full(sleeping.size, b, dtype=np.int64), ti_now, tl.t_begin, tl.dt_base,
-                            self.clock, ps.pos, ps.vel, ps.acc, ps.acc_hydro if gas else None, pairs, ps.ti_begin,
-                            ps.ti_end, ps.time_bin)
-                    self.woken_total += sleeping.size
+                    new_bin = np.minimum(allowed[sleep], ps.time_bin[idx[sleep]].astype(np.int64))
+                    restart_step_now(idx[sleep], new_bin, ti_now, tl.t_begin, tl.dt_base, self.clock, ps.pos,
+                                     ps.vel, ps.acc, ps.acc_hydro if gas else None, pairs, ps.ti_begin, ps.ti_end,
+                                     ps.time_bin)
+                    self.woken_total += int(sleep.sum())
+
+    def _courant_bins_now(self, gas, idx, ti_now) -> np.ndarray:
+        """Bins of the Courant step of gas ``idx`` with its present sound speed: v_sig >= 2 c (a particle just
+        heated next to cold gas, whose last v_sig is that of its old state)."""
+        tl = self.timeline
+        tau = tl.time(ti_now)
+        a = self.clock.a(tau)
+        vsig = np.maximum(gas.vsig[idx], 2.0 * self.hydro.sound_speed(gas, idx, a))
+        dt = self.hydro.courant_steps(gas.h[idx] * a, vsig, self.params.TimeIntegration.courant)
+        return tl.assign_bins(np.minimum(self.clock.timeline_step(dt, tau), tl.step_length(tl.max_bin)),
+                              ti_now).astype(np.int64)
 
     def _limit(self, gas, act: np.ndarray, bins: np.ndarray, ti_now) -> np.ndarray:
         """Saitoh & Makino limiter on the gas, over the force neighbour lists of this step."""

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["MAX_BIN_DIFFERENCE", "limit_active_bins", "wake_up_targets", "wake_up"]
+__all__ = ["MAX_BIN_DIFFERENCE", "limit_active_bins", "wake_up_targets", "wake_up", "restart_step_now"]
 
 #: largest allowed difference of time bins between neighbours (factor 4 in step length)
 MAX_BIN_DIFFERENCE = 2
@@ -109,3 +109,45 @@ def wake_up(idx, allowed_bin, ti_now, t_begin, dt_base, clock, pos, vel, acc, ac
         value[idx] += rate[idx] * clock.physical_time(mid_old, mid_new)
     ti_end[idx] = new_end
     time_bin[idx] = allowed_bin.astype(time_bin.dtype)
+
+
+def restart_step_now(idx, new_bin, ti_now, t_begin, dt_base, clock, pos, vel, acc, acc_hydro, integrated,
+                     ti_begin, ti_end, time_bin) -> None:
+    """End the current steps of inactive particles ``idx`` now and start new steps of bins ``new_bin`` (in
+    place): SWIFT's ``timestep_sync`` for particles whose state a subgrid model changed (feedback heating).
+
+    The cut step [tau_begin, tau_now] becomes a KDK step of that length with the particle's last accelerations
+    at both ends (forces at tau_now are not known for an inactive particle): the half-step velocity is moved to
+    the middle of the cut step (and the drift since tau_begin corrected for it, as in :func:`wake_up`), then
+    kicked to a full-step velocity at tau_now; the integrated variables get their rate over [tau_mid_old,
+    tau_now].  The new step starts at ``ti_now`` with its first half kick (same accelerations and rates).  A
+    shortened step of the SM09 wake-up keeps its beginning, so its second half kick would apply the new, large
+    force of a just-heated particle over half of its long old step; this restart does not.
+    """
+    if idx.size == 0:
+        return
+    n = idx.size
+    tb = ti_begin[idx].astype(np.float64)
+    tau_b = t_begin + tb * dt_base
+    mid_old = t_begin + 0.5 * (tb + ti_end[idx].astype(np.float64)) * dt_base
+    tau_now = np.full(n, t_begin + float(ti_now) * dt_base)
+    mid_cut = 0.5 * (tau_b + tau_now)
+    steps = np.int64(1) << new_bin.astype(np.int64)
+    mid_new = tau_now + 0.5 * steps.astype(np.float64) * dt_base
+
+    def kick(t0, t1):
+        dv = acc[idx] * np.asarray(clock.gravkick(t0, t1))[:, None]
+        if acc_hydro is not None:
+            dv += acc_hydro[idx] * np.asarray(clock.hydrokick(t0, t1))[:, None]
+        return dv
+
+    dv = kick(mid_old, mid_cut)
+    vel[idx] += dv
+    pos[idx] += dv * np.asarray(clock.drift(tau_b, tau_now))[:, None]
+    vel[idx] += kick(mid_cut, tau_now) + kick(tau_now, mid_new)
+    for value, rate in integrated or ():
+        value[idx] += rate[idx] * (np.asarray(clock.physical_time(mid_old, tau_now))
+                                   + np.asarray(clock.physical_time(tau_now, mid_new)))
+    ti_begin[idx] = ti_now
+    ti_end[idx] = ti_now + steps
+    time_bin[idx] = new_bin.astype(time_bin.dtype)

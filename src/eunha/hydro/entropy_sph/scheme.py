@@ -304,6 +304,10 @@ class EntropySPH(HydroScheme):
         g = self.gamma
         gas.entropy[idx] += (g - 1.0) * np.asarray(du) / (gas.rho[idx] / a**3) ** (g - 1.0)
 
+    def sound_speed(self, gas, idx, a=1.0):
+        g = self.gamma
+        return np.sqrt(g * gas.entropy[idx] * (gas.rho[idx] / a**3) ** (g - 1.0))
+
     def velocity_divergence(self, gas, idx, a=1.0):
         return gas.div_v[idx]  # computed in the physical frame from peculiar velocities (density loop)
 
