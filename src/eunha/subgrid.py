@@ -103,13 +103,16 @@ class StepContext:
             raise KeyError(f"unknown tally {name!r}; known: {sorted(TALLIES)}")
         self.tallies[name] = self.tallies.get(name, 0.0) + float(value)
 
-    def wake_up(self, kind: str, index, time_bin: int | None = None) -> None:
+    def wake_up(self, kind: str, index, time_bin: int | str | None = None) -> None:
         """Cut the steps of particles ``index`` of ``kind`` so that they end within one step of bin ``time_bin``
         from now; None: within the shortest step active now, i.e. at once (a particle heated by feedback must
-        not keep its long step: SWIFT's ``timestep_sync_part``).  Applied when the new steps are assigned."""
+        not keep its long step: SWIFT's ``timestep_sync_part``); ``"neighbours"``: within 4 times the shortest
+        step given to the particles of the earlier requests of this step (the limiter's factor, for the
+        neighbours of heated particles).  Applied when the new steps are assigned."""
         index = np.asarray(index, dtype=np.int64)
         if index.size:
-            self.wake.setdefault(kind, []).append((index, None if time_bin is None else int(time_bin)))
+            tb = time_bin if time_bin in (None, "neighbours") else int(time_bin)
+            self.wake.setdefault(kind, []).append((index, tb))
 
     def add_energy(self, energy) -> None:
         """Record ``energy`` put into the gas (physical, internal units; a number or one value per particle,

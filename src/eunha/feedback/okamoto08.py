@@ -241,4 +241,8 @@ class Okamoto08Feedback(FeedbackModel):
         ctx.tally("metals_released", float(dmz[heated].sum()))
         ctx.tally("mass_returned", float(dm[heated].sum()))
         ctx.wake_up("gas", heated)
+        # their neighbours too, within the searched set: the blast reaches them within the heated particles'
+        # first steps, and a sleeping neighbour would feel its force only from its own next step
+        near = np.unique(nb[~skip[nb]])
+        ctx.wake_up("gas", near[~np.isin(near, heated)], "neighbours")
         self.last_heated = heated

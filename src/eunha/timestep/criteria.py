@@ -108,12 +108,16 @@ class TimeStepper:
             is_active = np.zeros(ps.n, dtype=np.bool_)
             is_active[active[kind]] = True
             gas = kind == "gas" and self.hydro is not None
+            given = None  # shortest bin given by the earlier requests
             for idx, b in requests:
                 idx = np.unique(idx)
+                if b == "neighbours":
+                    b = shortest if given is None else given + MAX_BIN_DIFFERENCE
                 allowed = np.full(idx.size, shortest if b is None else b, dtype=np.int64)
                 if gas:  # the Courant step of the particle's new state: its sound speed may have jumped
                     allowed = np.minimum(allowed, self._courant_bins_now(ps, idx, ti_now))
                 act = is_active[idx]
+                given = int(allowed.min()) if given is None else min(given, int(allowed.min()))
                 cut = act & (ps.time_bin[idx] > allowed)
                 ps.time_bin[idx[cut]] = allowed[cut]
                 ps.ti_end[idx[cut]] = ti_now + (np.int64(1) << allowed[cut])
