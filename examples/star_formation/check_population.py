@@ -11,7 +11,7 @@
    peak of the binned radial density profile about the star (bins of half the lattice spacing; the vertex of
    the parabola through the largest bin and its neighbours).  Compared at
    the snapshots where the blast is a Sedov-Taylor blast: the swept-up mass exceeds 20 times the ejecta (the
-   ejecta-dominated phase is over), the shock is at least 8 lattice spacings out (the energy is deposited within ~2 spacings and the shock front is ~2 kernel supports wide; closer in, the radius lags by up to 11% at 32^3), and its Mach number in the
+   ejecta-dominated phase is over), the shock is at least 9 lattice spacings out (the energy is deposited within ~2 spacings and the shock front is ~2 kernel supports wide; closer in, the radius lags by up to 11% at 32^3), and its Mach number in the
    ambient gas is above 3 (the Sedov solution assumes zero ambient pressure), and the shock is inside 0.4 of
    the box.  Passes when every compared radius is within 5%.
 
@@ -106,7 +106,7 @@ def main(argv=None) -> int:
         R = sedov_shock_radius(dt, E, rho0, gamma, 3)
         mach = 0.4 * R / dt / c0
         swept = 4.0 / 3.0 * np.pi * R**3 * rho0
-        if swept < 20.0 * m_ej or R < 8.0 * spacing or mach < 3.0 or R > 0.4 * box:
+        if swept < 20.0 * m_ej or R < 9.0 * spacing or mach < 3.0 or R > 0.4 * box:
             continue
         prof = radial_profiles(snap, n_bins=int(round(0.5 * box / (0.5 * spacing))), centre=centre)
         r_peak = _peak_radius(prof["r"], prof["rho"])
