@@ -135,7 +135,7 @@ def test_the_population_budget_is_delivered_to_round_off(tmp_path):
     assert e_sn == pytest.approx(energy_erg, rel=PRINTED_RTOL)
     assert m_metals == pytest.approx(metals_msun, rel=PRINTED_RTOL)
     assert m_returned == pytest.approx(ejecta_msun, rel=PRINTED_RTOL)
-    assert n_printed == int(n_sn)
+    assert n_printed == pytest.approx(n_sn, rel=PRINTED_RTOL)  # logged with 10 digits
     steps = _log(tmp_path / "timesteps.txt")[-1]
     e_feedback, m_metals_log, e_gained, e_lost = steps[-4], steps[-3], steps[-2], steps[-1]
     assert e_feedback * erg == pytest.approx(energy_erg, rel=PRINTED_RTOL)
