@@ -37,6 +37,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=24, help="particles per side (default 24)")
     p.add_argument("--steps", type=int, default=8)
+    p.add_argument("--integrators", default="table,substeps,exact", help="comma-separated (default: all three)")
     args = p.parse_args(argv)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     cases = [("shielded n_H=0.1", ["InitialConditions:hydrogen_density_cm3=0.1"]),
@@ -45,7 +46,7 @@ def main(argv=None) -> int:
     print(f"{'case':>18} {'integrator':>10} {'hydro us':>9} {'cooling us':>10} {'ratio':>7} {'upd/s/core':>11}")
     with tempfile.TemporaryDirectory() as d:
         for label, ov in cases:
-            for integrator in ("table", "substeps", "exact"):
+            for integrator in args.integrators.split(","):
                 o = ov + [f"Cooling:integrator={integrator}"]
                 _run(6, 1, o, Path(d) / "warm")  # compile
                 s = _run(args.n, args.steps, o, Path(d) / f"{label}{integrator}".replace(" ", ""))

@@ -205,13 +205,16 @@ class CoolingSection(_ModelSection):
     self_shielding_nH_cm3: float | None = Field(
         0.014, gt=0, description="Gas above this n_H (cm^-3) is shielded from the UV background; null: no shielding.",
     )
-    integrator: Literal["substeps", "table", "exact"] = Field(
-        "substeps", description="substeps: the paper's eq. 34, T(t + dt) from `substeps` sub-steps of dt/substeps "
-        "for each particle, with the hydro du/dt as a source; table: the same map tabulated once per step size in "
-        "(n_H, T, Z) and interpolated, as the paper does (fast; interpolation error where T(dt) jumps: "
-        "examples/cooling/README.md); exact: converged quadrature (the reference).",
+    integrator: Literal["table", "substeps", "exact"] = Field(
+        "table", description="table: exact integration on a lattice (Townsend 2009): the time to cross each 0.02 "
+        "dex cell in u tabulated per (n_H, Z) column, a step walks the cells for its dt and stops at an "
+        "equilibrium (fast; T within 0.2% of the exact solution on the example boxes; the hydro du/dt acts before "
+        "it, operator split: examples/cooling/README.md); substeps: the paper's eq. 34, T(t + dt) from `substeps` sub-steps "
+        "of dt/substeps for each particle, with the hydro du/dt as a source; exact: converged quadrature (the "
+        "reference).",
     )
-    substeps: int = Field(100, ge=1, le=100000, description="Sub-steps of the paper's temperature update (eq. 34).")
+    substeps: int = Field(100, ge=1, le=100000, description="Sub-steps of the paper's temperature update (eq. 34), "
+                          "integrator substeps.")
     timestep_factor: float | None = Field(
         None, gt=0, description="Time-step limit dt <= timestep_factor * t_cool; null: none (the sub-cycled update "
         "stays stable for any step).",

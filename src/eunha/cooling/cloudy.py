@@ -14,22 +14,34 @@ u_now - (du/dt)_hydro dt (the state before the hydro's share of the step, which 
 and its result replaces u_now; where that start would fall below the floor the cooling acts on u_now alone
 (operator splitting).  Three integrators (``Cooling.integrator``):
 
-* ``table``, the paper's tabulated method: T(t + dt) from ``substeps`` explicit sub-steps of dt/substeps in T
-  (eq. 34), dT/dt = (du/dt) / (du/dT), tabulated once per step size (one per time bin), redshift and UV state as
-  a function of (log n_H, log u, Z/Z_sun) on a lattice of 0.1 dex x 0.02 dex x (0, 0.1, 0.3, 1, 3, 10 Z_sun)
-  and interpolated trilinearly (log u) for each particle (the map is stored as u0 -> u(dt), so a particle needs
-  no temperature).  A node is computed when a particle first needs it and
-  kept while the redshift does not change (a static run computes each node once).  The hydro du/dt is not a
-  source here (the map has no axis for it): the cooling acts on the state after the hydro's share of the step,
-  as in the paper;
-* ``substeps`` (default): the same sub-steps evaluated for each particle, without the table's interpolation
-  error (1.3% in T with metals; the metal-free box reaches its fast drop 0.07% early, 13% in T at one snapshot) and
-  with the hydro du/dt as a source (cost: ``substeps`` rate evaluations per particle and step).  In both, a
-  sub-step that would cross the equilibrium temperature (the sign of du/dt changes) stops at it (root by
-  bisection), so stiff cooling cannot overshoot;
+* ``table`` (default): exact integration on a lattice (Townsend 2009, ApJS 181, 391).  At fixed n_H and Z the
+  time to go from u0 to u is t(u0, u) = int du / (du/dt), a function of the end points alone.  Per redshift
+  and UV state the net rate is tabulated on columns of the lattice (log n_H every 0.1 dex over the CLOUDY
+  tables' [-10, 4], Z / Z_sun at 0, 0.1, 0.3, 1, 3, 10 (clamped above)) at u nodes 0.02 dex apart, with the
+  time to cross each cell between two nodes (Simpson's rule on 4 intervals in ln u: 4e-5 of a cell's time);
+  inside a cell the time follows du/dt as the power law in u through the cell's end rates (1.5e-3 of a cell's
+  time, measured).  A step walks the particle through the cells until its dt is used up and stops where the
+  time left is spent.  The tabulated times do not depend on the step, so at a column N steps of dt/N end
+  where one step of dt does and nothing adds up from step to step.  Where the net rate changes sign in a cell
+  (an equilibrium, found by bisection in u), du/dt is taken linear between the equilibrium and the cell's node
+  on the particle's side: a stable equilibrium is approached exponentially and never crossed, an unstable one
+  is left.  Between columns, each of the (up to 4) columns around the particle's (log n_H, Z) advances it over
+  dt n_H / n_H,column (at fixed rates per n_H^2 the time scales as 1 / n_H), and their results are interpolated
+  bilinearly in log u (per step, as a map: after 16 steps of 1 Myr from 1e6 K through the fast drop below
+  1e5 K, u within 1% of ``exact``).  Blocks of 8 cells of a column are computed when a particle first reaches them and kept while the
+  redshift does not change (a static run computes the few it passes through; when z changes every step they
+  are recomputed every step).  The hydro du/dt is not a source here (a constant source would be another axis
+  of the table): the cooling acts on the state after the hydro's share of the step, as in the paper's
+  tabulated update.  Cost: 5-6% of a hydro particle-step (examples/cooling/README.md);
+* ``substeps``: the paper's eq. 34, T(t + dt) from ``substeps`` explicit sub-steps of dt/substeps in T,
+  dT/dt = (du/dt) / (du/dT), evaluated for each particle, with the hydro du/dt as a source (cost: ``substeps``
+  rate evaluations per particle and step, 5-17 hydro particle-steps).  A sub-step that would cross the
+  equilibrium temperature (the sign of du/dt changes) stops at it (root by bisection), so stiff cooling cannot
+  overshoot.  The explicit sub-steps lag through the metal-free gas's fast drop below 1e5 K (1.6-2.1%);
 * ``exact``: the time to go from T0 to T is the integral of dT / (dT/dt) (the right-hand side does not depend on
   t over the step); it is summed with Simpson's rule on intervals of 1% in T until it reaches dt, and a
-  stable equilibrium in the way is approached as the linearised solution.  Converged to ~1e-8 (the reference).
+  stable equilibrium in the way is approached as the linearised solution.  Converged to ~1e-8 (the reference),
+  with the hydro du/dt as a source.
 
 The temperature never falls below ``temperature_floor_K``.  Values off the tables: ``eunha cooling rates`` and
 the Python API refuse them naming the axis and the value; in a run the density is held at the table's edges
@@ -299,13 +311,13 @@ def _root_in_u(tabs, log_nH, ua, ub, La, Z_ratio, z, exposed, X, gamma, T_lo, T_
 
 
 @njit(cache=True, parallel=True)
-def _table_fill(tabs, node_L, cell_t, cell_b, cell_kind, cell_root, done, blocks, lognH0, logu0, Z_nodes, z,
-                exposed, X, gamma, T_lo, T_hi):
+def _table_fill(tabs, node_L, cell_t, cell_b, cell_e, cell_kind, cell_root, done, blocks, lognH0, logu0, Z_nodes,
+                z, exposed, X, gamma, T_lo, T_hi):
     """Compute the lattice blocks ``blocks`` (flat indices of ``done``, shape (n_nH, n_blocks, n_Z)): the net
     rate at their u nodes, and for each cell its kind and either the time to cross it (monotone cells, Simpson in
     ln u of 1 / |d ln u / dt|) with the exponent of the power law in u through its end rates (the shape of the
     time inside the cell), or the equilibrium u in it (bisection)."""
-    n_nH, n_u, n_Z = node_L.shape
+    n_u, n_Z = node_L.shape[1], node_L.shape[2]
     n_b = done.shape[1]
     m2 = 2 * TABLE_SIMPSON
     h = TABLE_DLOG_U * math.log(10.0)
@@ -336,6 +348,7 @@ def _table_fill(tabs, node_L, cell_t, cell_b, cell_kind, cell_root, done, blocks
                         break
             cell_t[i, j, k] = np.nan
             cell_b[i, j, k] = 0.0
+            cell_e[i, j, k] = 0.0
             cell_root[i, j, k] = np.nan
             if monotone:
                 acc = 0.0
@@ -343,7 +356,9 @@ def _table_fill(tabs, node_L, cell_t, cell_b, cell_kind, cell_root, done, blocks
                     wgt = 1.0 if s == 0 or s == m2 else (4.0 if s % 2 == 1 else 2.0)
                     acc += wgt * us[s] / abs(Ls[s])
                 cell_t[i, j, k] = acc * h / (3.0 * m2)
-                cell_b[i, j, k] = h - math.log(hi / lo)  # (1 - alpha) h for L ~ u^alpha
+                bh = h - math.log(hi / lo)  # (1 - alpha) h for L ~ u^alpha
+                cell_b[i, j, k] = bh
+                cell_e[i, j, k] = math.expm1(bh)
                 cell_kind[i, j, k] = CELL_MONOTONE
             elif lo == 0.0 and hi == 0.0:
                 cell_kind[i, j, k] = CELL_FROZEN
@@ -379,25 +394,25 @@ def _table_fill(tabs, node_L, cell_t, cell_b, cell_kind, cell_root, done, blocks
         done[i, b, k] = True
 
 
-@njit(cache=True)
-def _cell_fraction(bh, f):
+@njit(cache=True, error_model="numpy")
+def _cell_fraction(bh, e, f):
     """Fraction of a monotone cell's crossing time spent between its lower node and the fraction f (in log u) of
-    the cell, for du/dt a power law in u through the end rates: expm1(bh f) / expm1(bh)."""
+    the cell, for du/dt a power law in u through the end rates: expm1(bh f) / expm1(bh) (e = expm1(bh))."""
     if abs(bh) < 1e-9:
         return f
-    return math.expm1(bh * f) / math.expm1(bh)
+    return math.expm1(bh * f) / e
 
 
-@njit(cache=True)
-def _cell_position(bh, F):
+@njit(cache=True, error_model="numpy")
+def _cell_position(bh, e, F):
     """Inverse of :func:`_cell_fraction`: the fraction in log u where the time fraction is F."""
     if abs(bh) < 1e-9:
         return F
-    return min(max(math.log1p(F * math.expm1(bh)) / bh, 0.0), 1.0)
+    return min(max(math.log1p(F * e) / bh, 0.0), 1.0)
 
 
-@njit(cache=True)
-def _advance(node_L, cell_t, cell_b, cell_kind, cell_root, done, i, k, logu0, lu, dt):
+@njit(cache=True, error_model="numpy")
+def _advance(node_L, cell_t, cell_b, cell_e, cell_kind, cell_root, done, i, k, logu0, lu, dt):
     """log10 u after the time dt [s] of gas at log10 u = ``lu`` in the lattice column (i, k): the time to
     cross each cell is tabulated, so the particle walks through the cells until dt is used up and stops inside
     the last one where the time spent in it, on the cell's power-law shape, equals what is left; a stable
@@ -417,11 +432,12 @@ def _advance(node_L, cell_t, cell_b, cell_kind, cell_root, done, i, k, logu0, lu
         if kind == CELL_MONOTONE:
             Y = cell_t[i, j, k]
             bh = cell_b[i, j, k]
-            F = _cell_fraction(bh, f)
+            e = cell_e[i, j, k]
+            F = _cell_fraction(bh, e, f)
             if node_L[i, j, k] < 0.0:  # cooling: towards the lower node
                 tau = Y * F
                 if tau >= t:
-                    f = _cell_position(bh, (tau - t) / Y)
+                    f = _cell_position(bh, e, (tau - t) / Y)
                     break
                 t -= tau
                 if j == 0:
@@ -432,7 +448,7 @@ def _advance(node_L, cell_t, cell_b, cell_kind, cell_root, done, i, k, logu0, lu
             else:  # heating: towards the upper node
                 tau = Y * (1.0 - F)
                 if tau >= t:
-                    f = _cell_position(bh, F + t / Y)
+                    f = _cell_position(bh, e, F + t / Y)
                     break
                 t -= tau
                 if j == n_u - 2:
@@ -478,20 +494,22 @@ def _advance(node_L, cell_t, cell_b, cell_kind, cell_root, done, i, k, logu0, lu
     return logu0 + (j + f) * TABLE_DLOG_U, -1
 
 
-@njit(cache=True, parallel=True)
-def _table_step(node_L, cell_t, cell_b, cell_kind, cell_root, done, lu_floor, lu_ceil, lognH0, logu0, Z_nodes,
-                sel, log_nH, u, Z, dt, out, missing):
+@njit(cache=True, parallel=True, error_model="numpy")
+def _table_step(node_L, cell_t, cell_b, cell_e, cell_kind, cell_root, done, lu_floor, lu_ceil, lognH0, logu0,
+                Z_nodes, sel, log_nH, u, Z, dt, out, missing):
     """u after dt of the particles ``sel``: for each of the (up to 4) lattice columns around the particle's
     (log n_H, Z) the column's exact-time walk (:func:`_advance`) over dt n_H / n_H,node (the rates per n_H^2 being
     those of the node, the time scales as 1 / n_H), the results interpolated bilinearly in log u; ``missing[q]``
     is the flat index of a block that is not computed yet (the particle is then left for a second pass), else -1."""
-    n_nH, n_u, n_Z = node_L.shape
+    n_nH, n_Z = node_L.shape[0], node_L.shape[2]
     n_b = done.shape[1]
+    step_down = 10.0 ** -TABLE_DLOG_NH
     for q in prange(sel.shape[0]):
         p = sel[q]
         xi = min(max((log_nH[p] - lognH0) / TABLE_DLOG_NH, 0.0), n_nH - 1.0)
         i0 = min(int(xi), n_nH - 2)
         fi = xi - i0
+        ratio = 10.0 ** (log_nH[p] - (lognH0 + i0 * TABLE_DLOG_NH))  # n_H / n_H of the lower column
         zc = min(max(Z[p], 0.0), Z_nodes[n_Z - 1])
         k0 = 0
         while k0 < n_Z - 2 and zc >= Z_nodes[k0 + 1]:
@@ -505,14 +523,15 @@ def _table_step(node_L, cell_t, cell_b, cell_kind, cell_root, done, lu_floor, lu
             if wa == 0.0:
                 continue
             i = i0 + a
-            dt_i = dt[p] * 10.0 ** (log_nH[p] - (lognH0 + i * TABLE_DLOG_NH))
+            dt_i = dt[p] * (ratio * step_down if a else ratio)
             lu = min(max(lu0, lu_floor[i]), lu_ceil[i])
             for c in range(2):
                 wc = fk if c else 1.0 - fk
                 if wc == 0.0:
                     continue
                 k = k0 + c
-                lu1, blk = _advance(node_L, cell_t, cell_b, cell_kind, cell_root, done, i, k, logu0, lu, dt_i)
+                lu1, blk = _advance(node_L, cell_t, cell_b, cell_e, cell_kind, cell_root, done, i, k, logu0, lu,
+                                    dt_i)
                 if blk >= 0:
                     miss = (i * n_b + blk) * n_Z + k
                     break
@@ -548,18 +567,19 @@ class _CoolingTimeTable:
         self.tabs, self.z, self.exposed, self.X, self.gamma = tabs, z, bool(exposed), X, gamma
         self.T_lo, self.T_hi = T_lo, T_hi
         self.lognH0 = TABLE_LOG_NH[0]
-        n_nH = int(round((TABLE_LOG_NH[1] - TABLE_LOG_NH[0]) / TABLE_DLOG_NH)) + 1
+        n_nH = round((TABLE_LOG_NH[1] - TABLE_LOG_NH[0]) / TABLE_DLOG_NH) + 1
         # the u axis spans [T_lo, T_hi] at either extreme of mu (neutral, fully ionised)
         y = (1.0 - X) / (4.0 * X)
         kT = BOLTZMANN_ERG_PER_K / ((gamma - 1.0) * PROTON_MASS_G)
         u_lo, u_hi = kT * T_lo * X * (1.0 + y), kT * T_hi * X * (2.0 + 3.0 * y)
         self.logu0 = math.floor(math.log10(u_lo) / TABLE_DLOG_U) * TABLE_DLOG_U
-        n_u = int(math.ceil((math.log10(u_hi) - self.logu0) / TABLE_DLOG_U)) + 2
+        n_u = math.ceil((math.log10(u_hi) - self.logu0) / TABLE_DLOG_U) + 2
         n_b = (n_u - 2) // TABLE_BLOCK + 1
         shape = (n_nH, n_u, TABLE_Z_NODES.size)
         self.node_L = np.zeros(shape)
         self.cell_t = np.full(shape, np.nan)
         self.cell_b = np.zeros(shape)
+        self.cell_e = np.zeros(shape)
         self.cell_kind = np.zeros(shape, dtype=np.int8)
         self.cell_root = np.full(shape, np.nan)
         self.done = np.zeros((n_nH, n_b, TABLE_Z_NODES.size), dtype=np.bool_)
@@ -572,16 +592,16 @@ class _CoolingTimeTable:
         sel = np.arange(u.size)
         missing = np.empty(u.size, dtype=np.int64)
         while sel.size:
-            _table_step(self.node_L, self.cell_t, self.cell_b, self.cell_kind, self.cell_root, self.done,
+            _table_step(self.node_L, self.cell_t, self.cell_b, self.cell_e, self.cell_kind, self.cell_root, self.done,
                         self.lu_floor, self.lu_ceil, self.lognH0, self.logu0, TABLE_Z_NODES, sel, log_nH, u, Z, dt,
                         out, missing[:sel.size])
             left = missing[:sel.size] >= 0
             if not left.any():
                 break
             blocks = np.unique(missing[:sel.size][left])
-            _table_fill(self.tabs, self.node_L, self.cell_t, self.cell_b, self.cell_kind, self.cell_root, self.done,
-                        blocks, self.lognH0, self.logu0, TABLE_Z_NODES, self.z, self.exposed, self.X, self.gamma,
-                        self.T_lo, self.T_hi)
+            _table_fill(self.tabs, self.node_L, self.cell_t, self.cell_b, self.cell_e, self.cell_kind,
+                        self.cell_root, self.done, blocks, self.lognH0, self.logu0, TABLE_Z_NODES, self.z,
+                        self.exposed, self.X, self.gamma, self.T_lo, self.T_hi)
             self.blocks_computed += blocks.size
             sel = sel[left]
         return out
@@ -639,11 +659,11 @@ class CloudyCooling(CoolingModel):
         idx = ctx.active["gas"]
         hydro, a, z = ctx.hydro, ctx.a, float(max(ctx.redshift, 0.0))
         log_nH, u, Z, exposed = self._state(gas, idx, hydro, a, z)
-        du_src = hydro.internal_energy_rate(gas, idx, a) * (self.u_cgs / self.t_s)
         dt = np.ascontiguousarray(ctx.dt["gas"], dtype=np.float64) * self.t_s
         if self.section.integrator == "table":
             u_new = self._tabulated(log_nH, u, Z, z, exposed, dt)
         else:
+            du_src = hydro.internal_energy_rate(gas, idx, a) * (self.u_cgs / self.t_s)
             method = 0 if self.section.integrator == "substeps" else 1
             u_new = _cool(self._tabs, log_nH, u, Z, z, exposed, self.tables.hydrogen_mass_fraction, self.gamma,
                           np.ascontiguousarray(du_src, dtype=np.float64), dt, method, int(self.section.substeps),
