@@ -8,9 +8,9 @@ criteria, outputs and diagnostics; :meth:`Simulation.step` reads like the algori
         forces: hydro (densities, accelerations) and gravity of the active particles
         second half kick (active)
         subgrid models: cooling, star formation, feedback (the `none` models do nothing)
-        energies at full sync points; snapshots due now
-        new steps (criteria, Saitoh-Makino limiter); first half kick (active)
         particle conversions (gas -> stars) requested by the models
+        energies at full sync points; snapshots due now
+        new steps (criteria, Saitoh-Makino limiter, models' wake-ups); first half kick (active)
 
 Particle types: ``gas`` (hydro + gravity), ``dm`` and ``stars`` (gravity only); the numbers of each may change.
 Modules and what each may touch: docs/architecture.md.
@@ -36,7 +36,7 @@ from .integrator import Integrator
 from .io.atomic import ensure_writable_directory
 from .output import Outputs
 from .particles import ParticleSet, check_particles, fields_nbytes, run_fields
-from .subgrid import apply_models, convert_particles, make_models
+from .subgrid import apply_models, convert_in_step, make_models
 from .timestep.clock import make_clock
 from .timestep.criteria import TimeStepper
 from .timestep.timeline import Timeline
@@ -260,6 +260,7 @@ class Simulation:
         t0 = _time.perf_counter()
         ctx = apply_models(self.models, self.particles, active, self.integrator, t_next, self.step_count,
                            self.hydro)
+        self.particles, active = convert_in_step(self.particles, ctx, active, self.hydro, self.fields_of, KINDS)
         timers["subgrid"] += _time.perf_counter() - t0
         self.diagnostics.add_subgrid(ctx.energy_gained, ctx.energy_lost, ctx.tallies)
         full_sync = self._synchronised = self._full_sync(active)
@@ -278,7 +279,6 @@ class Simulation:
                 it.pm_kick(self.particles, "first")
             timers["kick_drift"] += _time.perf_counter() - t0
         bins = np.concatenate([ps.time_bin[active[k]] for k, ps in self.particles.items()]).astype(np.int64)
-        self.particles = convert_particles(self.particles, ctx.conversions, self.fields_of, KINDS)
         self.diagnostics.log_step(self.step_count, t_next, t_next - t_now, n_active, energies, self.particles,
                                   np.bincount(bins) if bins.size else None)
 

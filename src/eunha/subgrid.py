@@ -18,7 +18,7 @@ Rules for a model (docs/architecture.md):
 * energy a model adds to (or removes from) the gas is reported with :meth:`StepContext.add_energy`, so the
   run's energy check closes (``E_gained`` and ``E_lost`` in ``timesteps.txt``);
 * a model may turn particles into another type (gas into stars) with :meth:`StepContext.convert`; the loop
-  carries the conversions out at the end of the step, keeping IDs;
+  carries the conversions out after all models of the step, keeping IDs (:func:`convert_in_step`);
 * a model sees the particles it is given (``ctx.particles`` and ``ctx.active``), never assumes they are all
   the particles of the run (a domain of an MPI run plus its imported neighbours), and keeps random streams that
   do not depend on the order it is given particles in;
@@ -35,7 +35,7 @@ import numpy as np
 
 from .particles import FieldSpec, ParticleSet
 
-__all__ = ["SubgridModel", "StepContext", "Conversion", "FAMILIES", "TALLIES", "make_models", "apply_models", "convert_particles"]
+__all__ = ["SubgridModel", "StepContext", "Conversion", "FAMILIES", "TALLIES", "make_models", "apply_models", "convert_particles", "convert_in_step"]
 
 log = logging.getLogger(__name__)
 
@@ -236,6 +236,51 @@ def apply_models(models, particles, active, integrator, t: float, step: int, hyd
     for model in models:
         model.apply(ctx)
     return ctx
+
+
+def _remap_csr(targets, offsets, nb, keep, new_index):
+    """A CSR neighbour list (rows ``targets``) without the removed particles (``keep`` False), renumbered."""
+    counts = np.diff(offsets)
+    row_of = np.repeat(np.arange(targets.size), counts)
+    ok = keep[nb] & keep[targets][row_of]
+    rows_kept = keep[targets]
+    new_counts = np.bincount(row_of[ok], minlength=targets.size)[rows_kept]
+    new_offsets = np.zeros(new_counts.size + 1, dtype=offsets.dtype)
+    np.cumsum(new_counts, out=new_offsets[1:])
+    return new_index[targets[rows_kept]], new_offsets, new_index[nb[ok]].astype(nb.dtype)
+
+
+def convert_in_step(particles: dict[str, ParticleSet], ctx: StepContext, active: dict[str, np.ndarray], hydro,
+                    fields_of, kinds):
+    """Carry out the conversions of a step right after the models, so that the energies, snapshots, new steps
+    and kicks of this sync point see the particles as they are now; the step's index sets are renumbered: the
+    active sets (a converted particle is active in its new type: its step ended now), the wake-up requests and
+    the hydro scheme's force neighbour lists (the limiter's).  Returns (particles, active)."""
+    if not ctx.conversions:
+        return particles, active
+    removed = {}
+    for conv in ctx.conversions:
+        mask = removed.setdefault(conv.source, np.zeros(particles[conv.source].n, dtype=np.bool_))
+        mask[conv.index] = True
+    before = {k: ps.n for k, ps in particles.items()}
+    particles = convert_particles(particles, ctx.conversions, fields_of, kinds)
+    active = dict(active)
+    for kind, ps in particles.items():
+        if kind in removed:
+            keep = ~removed[kind]
+            new_index = np.cumsum(keep) - 1
+            act = active[kind]
+            active[kind] = new_index[act[keep[act]]]
+            reqs = ctx.wake.get(kind, [])
+            ctx.wake[kind] = [(new_index[i[keep[i]]], b) for i, b in reqs]
+            if kind == "gas" and hydro is not None and hydro.last_neighbours is not None:
+                hydro.last_neighbours = _remap_csr(*hydro.last_neighbours, keep, new_index)
+        else:
+            old_n = before.get(kind, 0)
+            act = active.get(kind, np.zeros(0, dtype=np.int64))
+            active[kind] = np.concatenate([act, np.arange(old_n, ps.n, dtype=np.int64)])
+    ctx.conversions = []
+    return particles, active
 
 
 def convert_particles(particles: dict[str, ParticleSet], conversions, fields_of, kinds) -> dict[str, ParticleSet]:

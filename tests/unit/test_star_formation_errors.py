@@ -59,11 +59,12 @@ def test_efficiency_out_of_range_is_refused_when_read(value, bound):
      r"^Feedback\.sn_min_mass = 20\.0 must be below Feedback\.sn_max_mass = 10\.0$"),
     (["Feedback:sn_max_mass=120"],
      r"^Feedback: SN II mass limits \[m_lo, m_hi\] = \[8, 120\] Msun outside the IMF's mass range "
-     r"\[m_min, m_max\] = \[0\.1, 100\] Msun \(m_hi > m_max = 100\)$"),
+     r"\[m_min, m_max\] = \[0\.1, 100\] Msun \(m_hi > m_max = 100\) \(set by Feedback\.sn_min_mass, "
+     r"sn_max_mass, imf_min_mass, imf_max_mass, lifetimes\)$"),
     (["Feedback:sn_min_mass=0.05"], r"^Feedback: SN II mass limits .* outside the IMF's mass range .*m_lo < m_min"),
     (["Feedback:sn_max_mass=120", "Feedback:imf_max_mass=150"],
      r"^Feedback: SN II mass limits \[m_lo, m_hi\] = \[8, 120\] Msun outside the lifetime table's mass range "
-     r"\[0\.8, 100\] Msun \(m_hi > 100; .*tms_hpt2000_raiteri1996\.csv\)$"),
+     r"\[0\.8, 100\] Msun \(m_hi > 100; .*tms_hpt2000_raiteri1996\.csv\) \(set by Feedback\.sn_min_mass.*\)$"),
     (["Feedback:sn_min_mass=0.5"], r"^Feedback: SN II mass limits .* lifetime table's mass range \[0\.8, 100\] "
                                    r"Msun \(m_lo < 0\.8;"),
 ])

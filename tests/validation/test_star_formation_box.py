@@ -33,6 +33,8 @@ from eunha.simulation import Simulation
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "star_formation"
 TABLES = Path(os.environ.get("EUNHA_DATA_DIR", ROOT.parent / "shared" / "data" / "cooling"))
+if (TABLES / "cooling").is_dir():  # EUNHA_DATA_DIR may name the whole data tree
+    TABLES = TABLES / "cooling"
 HAVE_TABLES = (TABLES / "CloudyData_noUVB.h5").exists()
 needs_tables = pytest.mark.skipif(not HAVE_TABLES, reason=f"cooling tables not found in {TABLES} (set EUNHA_DATA_DIR)")
 

@@ -233,7 +233,9 @@ def search_directories(tables_dir=None) -> list[tuple[Path, str]]:
 
 
 def find_table(name: str, tables_dir=None) -> Path:
-    """Path of the table file ``name``, searched in ``tables_dir``, ``$EUNHA_DATA_DIR`` and :func:`user_data_dir`.
+    """Path of the table file ``name``, searched in ``tables_dir``, ``$EUNHA_DATA_DIR`` and :func:`user_data_dir`,
+    in each directly and in its ``cooling/`` subdirectory (so one data tree with ``cooling/``, ``yields/`` and
+    ``lifetimes/`` serves every model).
 
     Raises
     ------
@@ -243,9 +245,9 @@ def find_table(name: str, tables_dir=None) -> Path:
     """
     dirs = search_directories(tables_dir)
     for d, _ in dirs:
-        p = d / name
-        if p.is_file():
-            return p
+        for p in (d / name, d / "cooling" / name):
+            if p.is_file():
+                return p
     where = "; ".join(f"{d} ({why})" for d, why in dirs)
     raise CoolingTableError(f"cooling table {name} not found in: {where}; download it with: {FETCH_COMMAND} "
                             f"(or {FETCH_COMMAND} --dest DIR and set Cooling.tables_dir or EUNHA_DATA_DIR to DIR)")

@@ -137,7 +137,9 @@ class Okamoto08Feedback(FeedbackModel):
                 m_hi=s.sn_max_mass, lifetime_column=_LIFETIME_COLUMNS[s.lifetimes],
                 energy_per_sn_erg=s.energy_per_sn_erg)
         except ValueError as exc:
-            raise ValueError(f"Feedback: {exc}") from None
+            names = (" (set by Feedback.sn_min_mass, sn_max_mass, imf_min_mass, imf_max_mass, lifetimes)"
+                     if str(exc).startswith("SN II mass limits") else "")
+            raise ValueError(f"Feedback: {exc}{names}") from None
         stars = particles.get("stars")
         if stars is not None and stars.n:
             unset = stars.initial_mass <= 0

@@ -129,6 +129,12 @@ class TimeStepper:
                                      ps.vel, ps.acc, ps.acc_hydro if gas else None, pairs, ps.ti_begin, ps.ti_end,
                                      ps.time_bin)
                     self.woken_total += int(sleep.sum())
+        if not self.params.TimeIntegration.individual_steps:  # one step for all: the smallest one now
+            b = min(int(ps.time_bin[active[k]].min()) for k, ps in particles.items() if active[k].size)
+            for kind, ps in particles.items():
+                act = active[kind]
+                ps.time_bin[act] = b
+                ps.ti_end[act] = ti_now + (np.int64(1) << np.int64(b))
 
     def _courant_bins_now(self, gas, idx, ti_now) -> np.ndarray:
         """Bins of the Courant step of gas ``idx`` with its present sound speed: v_sig >= 2 c (a particle just
