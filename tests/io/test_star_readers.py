@@ -5,8 +5,9 @@ The snapshot: the single_population problem (8^3 gas, 3 kpc box, one 1e6 Msun st
 before the start) run for 0.2 Myr, so that the star explodes (HPT00 t_MS(8 Msun) = 37.15 Myr) and the final
 snapshot has a star with Masses < InitialMass and gas with Metallicity > 0.
 
-Neither yt's GADGET frontend nor pynbody knows the name ``BirthTime`` (GADGET-4 writes StellarFormationTime), so
-ages are computed from the raw BirthTime array they read: age = Header Time - BirthTime (non-cosmological).
+Neither yt's GADGET frontend nor pynbody knows the name ``BirthTime``; snapshots also carry it as GADGET-4's
+``StellarFormationTime``, from which yt derives ``age`` and pynbody ``aform``; ages are also computed from the raw
+BirthTime array they read: age = Header Time - BirthTime (non-cosmological).
 yt and pynbody are optional; their tests skip when absent.
 """
 
@@ -99,6 +100,8 @@ def test_yt_reads_the_stars(snapshot):
     np.testing.assert_array_equal(birth, stars["BirthTime"])
     age = (float(ds.current_time.to("code_time")) - birth) / MYR
     np.testing.assert_allclose(age, (header["Time"] - stars["BirthTime"]) / MYR, rtol=EXACT_RTOL)
+    # yt's own star ages, from the StellarFormationTime copy (GADGET-4's name) and the dataset's time
+    np.testing.assert_allclose(ad["PartType4", "age"].to("Myr").d, STAR_AGE_MYR + 0.2, rtol=1e-5)
     # the enriched gas
     order = np.argsort(ad["PartType0", "ParticleIDs"].d)
     ref = np.argsort(gas["ParticleIDs"])
@@ -128,6 +131,9 @@ def test_pynbody_reads_the_stars(snapshot):
         np.testing.assert_allclose(np.asarray(st["InitialMass"]), stars["InitialMass"], rtol=EXACT_RTOL)
         birth = np.asarray(st["BirthTime"])
         np.testing.assert_array_equal(birth, stars["BirthTime"])
+        # pynbody's formation "expansion factor" from StellarFormationTime (GADGET-4's name; in a non-cosmological
+        # run it holds the time, so pynbody's cosmological tform/age do not apply there)
+        np.testing.assert_array_equal(np.asarray(st["aform"]), stars["BirthTime"])
         np.testing.assert_allclose(np.asarray(s.gas["metals"]), gas["Metallicity"], rtol=EXACT_RTOL)
         time = float(s.properties["time"].in_units("s")) if hasattr(s.properties["time"], "in_units") else None
     # ages from the raw BirthTime: the header time (pynbody's properties['time'] in physical units) minus it

@@ -135,6 +135,11 @@ def _split_counts(n: int, nfiles: int) -> np.ndarray:
     return np.array([base + (1 if i < extra else 0) for i in range(nfiles)], dtype=np.int64)
 
 
+#: other names of a dataset, written as copies: GADGET-4's StellarFormationTime (the scale factor in cosmological
+#: runs, the time otherwise), which pynbody reads as ``aform`` (and derives ``tform`` and ``age`` from)
+DATASET_ALIASES: dict[str, tuple[str, ...]] = {"BirthTime": ("StellarFormationTime",)}
+
+
 def write_snapshot(
     path: str | os.PathLike,
     groups: dict[int, dict[str, SnapshotDataset]],
@@ -230,8 +235,14 @@ def write_snapshot(
         hdr.attrs["OmegaBaryon"] = float(cosmo.get("Omega_b", 0.0)) if cosmological else 0.0
         hdr.attrs["HubbleParam"] = float(cosmo.get("h", 1.0)) if cosmological else 1.0
         hdr.attrs["Dimension"] = np.int32(dimension)
-        for flag in ("Flag_Sfr", "Flag_Cooling", "Flag_StellarAge", "Flag_Metals", "Flag_Feedback"):
-            hdr.attrs[flag] = np.int32(0)
+        present = {name for g in groups.values() for name in g}
+        flags = {"Flag_Sfr": str(parameters.get("StarFormation:model", "none")) != "none",
+                 "Flag_Cooling": str(parameters.get("Cooling:model", "none")) != "none",
+                 "Flag_StellarAge": "BirthTime" in groups.get(4, {}),
+                 "Flag_Metals": "Metallicity" in present,
+                 "Flag_Feedback": str(parameters.get("Feedback:model", "none")) != "none"}
+        for flag, on in flags.items():
+            hdr.attrs[flag] = np.int32(1 if on else 0)
         hdr.attrs["Flag_DoublePrecision"] = np.int32(1)
         hdr.attrs["RunName"] = _attr_value(run_name)
         hdr.attrs["Code"] = _attr_value("eunha")
@@ -307,6 +318,12 @@ def write_snapshot(
                 d.attrs["Description"] = _attr_value(description)
                 for k, v in ds.extra_attrs.items():
                     d.attrs[k] = _attr_value(v)
+                for alias in DATASET_ALIASES.get(name, ()):
+                    if alias not in groups[ptype]:
+                        # a copy, not a hard link: readers that walk the file (pynbody) visit a linked object once
+                        a = g.create_dataset(alias, data=d[...])
+                        for k, v in d.attrs.items():
+                            a.attrs[k] = v
 
     stem = names[0].name[: -len(".0.hdf5")] if nfiles > 1 else names[0].name.removesuffix(".hdf5")
     remove_stale_temporaries(names[0].parent, re.escape(stem) + r"(\.\d+)?\.hdf5")
