@@ -1,6 +1,10 @@
 #!/usr/bin/env python
 """Check a single-population feedback run (single_population.yml): budget and blast.
 
+With cooling on (single_population_cooling.yml) the blast radiates: the check then asks that the energy radiated is
+recorded (E_lost of timesteps.txt) and that the run's energy check E_tot - (E_gained - E_lost) stays within 1% of
+E_SN, and makes no Sedov-Taylor comparison.  Without cooling both checks below apply, and the energy check too.
+
 1. Budget: the energy, metal mass and ejecta mass delivered to the gas (``sfr.txt``: E_SN, M_metals, M_returned)
    against the population's integrals, computed here from the same data files with
    :class:`eunha.feedback.population.SNIIPopulation` (Kroupa IMF x WW95 yields; N_SN = M_* int_8^100 phi dm):
@@ -78,6 +82,20 @@ def main(argv=None) -> int:
         tol = 1e-9
         ok &= rel < tol
         print(f"  {name:18s} delivered {got:.10g}  budget {exp:.10g}  rel. diff {rel:.1e}")
+    # the run's energy check: E_tot - (E_gained - E_lost) at the full sync points (timesteps.txt), against E_SN
+    steps = np.loadtxt(out / "timesteps.txt")
+    full = np.isfinite(steps[:, 7])
+    conserved = steps[full, 7] - (steps[full, -2] - steps[full, -1])
+    e_sn_int = e_sn / (mass * velocity**2)
+    drift = float(np.max(np.abs(conserved - conserved[0]))) / e_sn_int
+    radiated = float(steps[-1, -1]) / e_sn_int
+    print(f"energy check: E_tot - (E_gained - E_lost) varies by {100 * drift:.2f}% of E_SN; radiated (E_lost) "
+          f"{100 * radiated:.1f}% of E_SN")
+    ok &= drift < 0.01
+    if params.Cooling.model != "none":
+        ok &= radiated > 0.0
+        print(f"cooling on: no Sedov-Taylor comparison; {'PASS' if ok else 'FAIL'}")
+        return 0 if ok else 1
     hit = np.flatnonzero(log[:, 8] > 0)
     if hit.size == 0:
         print("the star never exploded: FAIL")

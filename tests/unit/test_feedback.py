@@ -253,6 +253,25 @@ def test_momentum_and_energy_with_a_moving_star(tmp_path, monkeypatch):
     assert (summary.energy_final - summary.energy_initial) / gained == pytest.approx(drift, abs=1e-8)
 
 
+def test_with_cooling_the_radiated_energy_is_recorded_and_the_check_closes(tmp_path):
+    """The same blast with the CLOUDY cooling on (z = 0, n_H = 0.1 cm^-3: shielded; solar-metallicity ejecta):
+    the energy radiated is recorded as E_lost and E_tot - (E_gained - E_lost) still closes to ENERGY_TOL of E_SN."""
+    tables = DATA / "cooling"
+    if not (tables / "CloudyData_noUVB.h5").is_file():
+        pytest.skip(f"cooling tables not found in {tables}")
+    summary = Simulation(_params("Cooling:model=cloudy_tables", f"Cooling:tables_dir={tables}"), tmp_path).run()
+    log = _log(tmp_path / "timesteps.txt")
+    full = log[np.isfinite(log[:, 7])]
+    e_sn = float(log[-1, -4])  # E_feedback (then M_metals, E_gained, E_lost)
+    lost = float(log[-1, -1])
+    assert e_sn > 0
+    assert lost > 1e-3 * e_sn, (lost, e_sn)  # the blast radiates; measured 0.3% of E_SN in its first 2 Myr
+    corrected = full[:, 7] - (full[:, -2] - full[:, -1])
+    drift = (corrected[-1] - corrected[0]) / e_sn
+    assert abs(drift) < ENERGY_TOL, drift
+    assert summary.energy_final == pytest.approx(corrected[-1], rel=1e-8)  # the log prints 10 digits
+
+
 # ------------------------------------------------------------------------------------- explosion times
 
 #: two groups of 2000; KS: sup |F_emp - F| over the step ends, P(D > 1.63 / sqrt(2000) = 0.036) ~ 1% for a
