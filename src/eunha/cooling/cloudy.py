@@ -14,25 +14,25 @@ u_now - (du/dt)_hydro dt (the state before the hydro's share of the step, which 
 and its result replaces u_now; where that start would fall below the floor the cooling acts on u_now alone
 (operator splitting).  Three integrators (``Cooling.integrator``):
 
-* ``table`` (default): exact integration on a lattice (Townsend 2009, ApJS 181, 391).  At fixed n_H and Z the
-  time to go from u0 to u is t(u0, u) = int du / (du/dt), a function of the end points alone.  Per redshift
-  and UV state the net rate is tabulated on columns of the lattice (log n_H every 0.1 dex over the CLOUDY
-  tables' [-10, 4], Z / Z_sun at 0, 0.1, 0.3, 1, 3, 10 (clamped above)) at u nodes 0.02 dex apart, with the
-  time to cross each cell between two nodes (Simpson's rule on 4 intervals in ln u: 4e-5 of a cell's time);
-  inside a cell the time follows du/dt as the power law in u through the cell's end rates (1.5e-3 of a cell's
-  time, measured).  A step walks the particle through the cells until its dt is used up and stops where the
-  time left is spent.  The tabulated times do not depend on the step, so at a column N steps of dt/N end
-  where one step of dt does and nothing adds up from step to step.  Where the net rate changes sign in a cell
-  (an equilibrium, found by bisection in u), du/dt is taken linear between the equilibrium and the cell's node
-  on the particle's side: a stable equilibrium is approached exponentially and never crossed, an unstable one
-  is left.  Between columns, each of the (up to 4) columns around the particle's (log n_H, Z) advances it over
-  dt n_H / n_H,column (at fixed rates per n_H^2 the time scales as 1 / n_H), and their results are interpolated
-  bilinearly in log u (per step, as a map: after 16 steps of 1 Myr from 1e6 K through the fast drop below
-  1e5 K, u within 1% of ``exact``).  Blocks of 8 cells of a column are computed when a particle first reaches them and kept while the
-  redshift does not change (a static run computes the few it passes through; when z changes every step they
-  are recomputed every step).  The hydro du/dt is not a source here (a constant source would be another axis
-  of the table): the cooling acts on the state after the hydro's share of the step, as in the paper's
-  tabulated update.  Cost: 5-6% of a hydro particle-step (examples/cooling/README.md);
+* ``table`` (default): exact integration on a lattice (Townsend 2009, ApJS 181, 391).  At fixed n_H and Z the time
+  to go from u0 to u is t(u0, u) = int du / (du/dt), a function of the end points alone.  Per redshift and UV state
+  the net rate is tabulated on columns of the lattice (log n_H every 0.1 dex over the CLOUDY tables' [-10, 4], Z /
+  Z_sun at 0, 0.1, 0.3, 1, 3, 10 (clamped above)) at u nodes 0.02 dex apart, with the time to cross each cell
+  between two nodes (Simpson's rule on 4 intervals in ln u: 4e-5 of a cell's time); inside a cell the time follows
+  du/dt as the power law in u through the cell's end rates (1.5e-3 of a cell's time, measured).  A step walks the
+  particle through the cells until its dt is used up and stops where the time left is spent.  The tabulated times
+  do not depend on the step, so at a column N steps of dt/N end where one step of dt does and nothing adds up from
+  step to step.  Where the net rate changes sign in a cell (an equilibrium, found by bisection in u), du/dt is
+  taken linear between the equilibrium and the cell's node on the particle's side: a stable equilibrium is
+  approached exponentially and never crossed, an unstable one is left.  Between columns, each of the (up to 4)
+  columns around the particle's (log n_H, Z) advances it over dt n_H / n_H,column (at fixed rates per n_H^2 the
+  time scales as 1 / n_H), and their results are interpolated bilinearly in log u (per step, as a map: after 16
+  steps of 1 Myr from 1e6 K through the fast drop below 1e5 K, u within 1% of ``exact``).  Blocks of 8 cells of a
+  column are computed when a particle first reaches them and kept while the redshift does not change (a static run
+  computes the few it passes through; when z changes every step they are recomputed every step).  The hydro du/dt
+  is not a source here (a constant source would be another axis of the table): the cooling acts on the state after
+  the hydro's share of the step, as in the paper's tabulated update.  Cost: 5-6% of a hydro particle-step (up to
+  10% on a loaded machine; examples/cooling/README.md);
 * ``substeps``: the paper's eq. 34, T(t + dt) from ``substeps`` explicit sub-steps of dt/substeps in T,
   dT/dt = (du/dt) / (du/dT), evaluated for each particle, with the hydro du/dt as a source (cost: ``substeps``
   rate evaluations per particle and step, 5-17 hydro particle-steps).  A sub-step that would cross the
