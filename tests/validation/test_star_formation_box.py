@@ -165,21 +165,21 @@ def test_thermal_energy_of_formed_stars_is_recorded_as_lost(tmp_path_factory):
     assert (np.isclose(m_star, record["converted_mass"], rtol=1e-12)
             or np.isclose(m_star, record["converted_mass"] - last, rtol=1e-12)), (m_star, record["converted_mass"], last)
     assert int(sfr[-1, 6]) == int(sfr[-1, 5]) > 0
-    # the thermal energy the gas loses is the one locked into stars: E_tot falls by sf_lost (+ the cooling's
-    # losses) up to the work the irregular gas does on itself (E_kin, 2% of sf_lost here).  The cooling's
-    # reported gains (E_gained, 0.5 sf_lost here: gas expanding below the 10 K floor reset to it) do not show in
-    # E_int, so E_tot - (E_gained - E_lost) drifts by about E_gained: a cooling bookkeeping matter, not checked
+    # the thermal energy the gas loses is the one locked into stars: E_tot falls by sf_lost plus the cooling's
+    # net losses, so the run's conserved quantity E_tot - (E_gained - E_lost) stays (measured: 0.8% of sf_lost;
+    # the converted particles' neighbours keep their u through the density drop, hydro.hold_internal_energy;
+    # without that their u fell with their SPH density and the 10 K floor of the cooling put back half of sf_lost)
     full = np.isfinite(log[:, 7])
     e_tot = log[full, 7]
     e_cons = e_tot - (e_gained[full] - e_lost[full])
     step_last = int(log[full][-1, 0])
-    # energies are taken after the step's models but before its conversions: that step's new stars are in E_int
-    sf_lost_then = record["sf_lost_by_step"][step_last - 1]
+    # energies are taken after the step's models and conversions: that step's new stars are no longer in E_int
+    sf_lost_then = record["sf_lost_by_step"][step_last]
     unexplained = (e_tot[-1] - e_tot[0]) + sf_lost_then + record["cooling_lost_by_step"][step_last]
     print(f"\nE_tot {e_tot[0]:.6g} -> {e_tot[-1]:.6g}; E_lost {e_lost[-1]:.6g} (stars {record['sf_lost']:.6g}, "
           f"cooling {record['cooling_lost']:.6g}); E_gained {e_gained[-1]:.6g}; E_tot + locked-in energy "
           f"changed by {unexplained:.3g}; E_tot - (E_gained - E_lost) changed by {e_cons[-1] - e_cons[0]:.3g}")
-    assert abs(unexplained) < 0.02 * sf_lost_then, (unexplained, sf_lost_then)
+    assert abs(e_cons[-1] - e_cons[0]) < 0.02 * sf_lost_then, (e_cons[-1] - e_cons[0], sf_lost_then, unexplained)
 
 
 # -- bit for bit: threads and restarts ---------------------------------------------------------------------------

@@ -104,6 +104,11 @@ class HydroScheme:
         through the density change the new masses cause."""
         raise NotImplementedError
 
+    def hold_internal_energy(self, gas: ParticleSet, idx: np.ndarray, a: float = 1.0) -> None:
+        """Keep the present physical u of particles ``idx`` through the density change at their next density
+        estimate (their neighbours' masses changed: a neighbour became a star)."""
+        raise NotImplementedError
+
     def sound_speed(self, gas: ParticleSet, idx: np.ndarray, a: float = 1.0) -> np.ndarray:
         """Physical sound speed of particles ``idx`` from their present state (stored density)."""
         raise NotImplementedError

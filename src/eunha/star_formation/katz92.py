@@ -125,8 +125,26 @@ class Katz92StarFormation(StarFormationModel):
         gas.sfr[new] = 0.0
         # the gas's thermal energy leaves the gas with it (locked into the star): a loss in the energy check
         ctx.add_energy(-gas.mass[new] * ctx.hydro.physical_internal_energy(gas, new, ctx.a))
+        # its gas neighbours keep their u through the density drop its departure causes (at fixed entropy u
+        # would fall with their SPH density, an energy loss no process accounts for)
+        self._hold_neighbours(ctx, gas, new)
         ctx.tally("stellar_mass_formed", gas.mass[new].sum())
         ctx.tally("stars_formed", new.size)
         ctx.convert("gas", new, "stars", {"birth_time": np.full(new.size, ctx.time),
                                           "birth_density": rho[form], "initial_mass": gas.mass[new]})
 
+    @staticmethod
+    def _hold_neighbours(ctx, gas, new):
+        lists = ctx.hydro.last_neighbours
+        if lists is None:
+            return
+        targets, offsets, nb = lists
+        rows = np.searchsorted(targets, new)
+        ok = (rows < targets.size) & (targets[np.minimum(rows, targets.size - 1)] == new)
+        rows = rows[ok]
+        if rows.size == 0:
+            return
+        counts = offsets[rows + 1] - offsets[rows]
+        flat = np.repeat(offsets[rows], counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts,
+                                                                                        counts))
+        ctx.hydro.hold_internal_energy(gas, np.unique(nb[flat]), ctx.a)

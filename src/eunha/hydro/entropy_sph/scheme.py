@@ -320,6 +320,11 @@ class EntropySPH(HydroScheme):
         self.set_physical_internal_energy(gas, idx, u, a)
         gas.u_hold[idx] = u
 
+    def hold_internal_energy(self, gas, idx, a=1.0):
+        idx = np.asarray(idx, dtype=np.int64)
+        free = idx[~np.isfinite(gas.u_hold[idx])]
+        gas.u_hold[free] = self.physical_internal_energy(gas, free, a)
+
     def _impose_held_energy(self, gas, active, entropy_pred, a) -> None:
         """A from the held u and the new density for active particles after a mass change (the half-step A is
         shifted with the predicted one, so the kicks go on from it)."""
