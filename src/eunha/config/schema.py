@@ -64,8 +64,9 @@ class RunSection(_Section):
     dimension: Literal[1, 2, 3] = Field(3, description="Number of spatial dimensions (1, 2 or 3).")
     box_size: float | list[float] = Field(
         1.0,
-        description="Box side length (internal length units); a scalar for a cube or a list of three "
-        "lengths [Lx, Ly, Lz]. In 1D only Lx is used, in 2D only Lx and Ly.",
+        description="Box side length (internal length units): a scalar for a cube, or a list of one length per "
+        "used dimension ([Lx] in 1D, [Lx, Ly] in 2D) or of three lengths [Lx, Ly, Lz]. In 1D only Lx is used, "
+        "in 2D only Lx and Ly; the unused lengths of a shorter list are set to Lx, as for a scalar.",
     )
     periodic: bool = Field(True, description="Periodic boundary conditions (minimum image).")
     seed: int = Field(42, ge=0, description="Seed of every random number stream of the run.")
@@ -74,18 +75,31 @@ class RunSection(_Section):
     @classmethod
     def _check_box(cls, v):
         vals = [v] if isinstance(v, (int, float)) else list(v)
-        if isinstance(v, list) and len(v) != 3:
-            raise ValueError("box_size must be a number or a list of exactly three numbers")
+        if isinstance(v, list) and not v:
+            raise ValueError("box_size must be a number or a list of 1, Run.dimension or 3 numbers, got []")
         for x in vals:
             _finite(x, "box_size")
             if x <= 0:
                 raise ValueError(f"box_size must be positive, got {x}")
         return v
 
+    @model_validator(mode="after")
+    def _box_length(self):
+        v = self.box_size
+        if isinstance(v, list) and len(v) not in (1, self.dimension, 3):
+            ks = [str(k) for k in sorted({1, self.dimension, 3})]
+            allowed = ", ".join(ks[:-1]) + " or " + ks[-1]
+            raise ValueError(
+                f"Run.box_size {v} has {len(v)} lengths; with Run.dimension = {self.dimension} give a number or "
+                f"a list of {allowed} numbers (one per used dimension, or [Lx, Ly, Lz])"
+            )
+        return self
+
     def box_vector(self) -> list[float]:
-        """Box lengths as three floats."""
+        """Box lengths as three floats (the unused ones of a shorter list set to Lx, as for a scalar)."""
         if isinstance(self.box_size, list):
-            return [float(x) for x in self.box_size]
+            vals = [float(x) for x in self.box_size]
+            return vals + [vals[0]] * (3 - len(vals))
         return [float(self.box_size)] * 3
 
 
