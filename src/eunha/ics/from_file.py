@@ -6,7 +6,11 @@ Files written by eunha and by other tools (MUSIC, monofonIC, N-GenIC style) are 
 
 Read per particle type (0 gas, 1 dark matter, 4 stars): ``Coordinates`` (required), ``Masses`` (or the Header
 ``MassTable`` entry), ``Velocities`` (default 0), ``ParticleIDs`` (default 1..N, offset per type), and for gas
-``InternalEnergy`` (specific, physical) or ``Entropy``.  An internal energy is turned into the entropic
+``InternalEnergy`` (specific, physical) or ``Entropy``.  Any float or integer width is accepted; a per-particle
+scalar may be stored ``(N,)`` or ``(N, 1)`` (SWIFT's ``makeIC.py`` scripts write ``Masses``, ``InternalEnergy``
+and ``ParticleIDs`` so), vectors ``(N, k)`` with ``Run.dimension <= k <= 3`` (missing components are 0).
+``ParticleIDs`` of any signed or unsigned integer width must be non-negative and fit a signed 64-bit integer.
+A ``Header/Dimension`` (SWIFT) must equal ``Run.dimension``.  An internal energy is turned into the entropic
 function after the first density estimate (A = (gamma - 1) u / rho_phys**(gamma - 1)), as GADGET does; it is
 handed on as ``ParticleSet.pending_internal_energy`` (physical, internal units).
 
@@ -34,12 +38,14 @@ canonical momentum p = a^2 dx/dt = a v_pec (``eunha.cosmology``), a = ``TimeInte
 
 Non-cosmological runs take the velocities as they are (a = 1).
 
-Checks: a Header ``BoxSize`` (> 0) that differs from ``Run.box_size`` by more than 1e-6 (relative, after unit
-conversion) is refused in periodic runs; a Header ``Time`` / ``Redshift`` whose scale factor differs from
-``time_begin`` by more than 1e-3 (relative) is logged as a warning in cosmological runs; ``NumPart_Total``
-(with ``NumPart_Total_HighWord``) must match the particles found.  Every problem (missing file or dataset,
-mismatched lengths, NaN/inf, non-positive masses, particles outside a periodic box, duplicate IDs) raises
-``ValueError`` with the file and dataset named.  Positions that land within 1e-12 box lengths outside
+Checks: a Header ``BoxSize`` (> 0; a number, or a list of which the first ``Run.dimension`` lengths are used, so
+the third entry of a 2D file, e.g. SWIFT's 0.1, is ignored in a 2D run) that differs from ``Run.box_size`` by
+more than 1e-6 (relative, after unit conversion) is refused in periodic runs; a Header ``Time`` / ``Redshift``
+whose scale factor differs from ``time_begin`` by more than 1e-3 (relative) is logged as a warning in
+cosmological runs; ``NumPart_Total`` (with ``NumPart_Total_HighWord``) must match the particles found.  Every
+problem (missing file or dataset, mismatched lengths or shapes, non-numeric data, NaN/inf, non-positive masses,
+particles outside a periodic box, duplicate IDs) raises ``ValueError`` with the file and dataset named.
+Positions that land within 1e-12 box lengths outside
 [0, L) only through the unit conversion's rounding are wrapped into the box.
 """
 
@@ -232,11 +238,24 @@ def _velocity_convention(fpath: Path, setting: bool | None, cosmological: bool) 
 
 
 def _check_header(fpath: Path, hdr: dict, f_l: float, box: np.ndarray, params: Parameters) -> None:
+    ndim = params.Run.dimension
+    if "Dimension" in hdr:
+        dim = np.asarray(hdr["Dimension"]).ravel()
+        if dim.size != 1 or dim.dtype.kind not in "iuf" or dim[0] != int(dim[0]):
+            raise ValueError(f"{fpath}: Header Dimension {hdr['Dimension']!r} is not one integer")
+        if int(dim[0]) != ndim:
+            raise ValueError(f"{fpath}: Header Dimension = {int(dim[0])} (a {int(dim[0])}D file) but "
+                             f"Run.dimension = {ndim}; set Run.dimension: {int(dim[0])} to run this file")
     if params.Run.periodic and "BoxSize" in hdr:
-        raw = np.asarray(hdr["BoxSize"], dtype=np.float64).ravel()
-        if raw.size and np.all(raw > 0):
-            file_box = (np.full(3, raw[0]) if raw.size == 1 else raw[:3]) * f_l
-            ndim = params.Run.dimension
+        raw = np.asarray(hdr["BoxSize"])
+        if raw.dtype.kind not in "iuf" or raw.size not in (1,) and not ndim <= raw.size <= 3:
+            raise ValueError(f"{fpath}: Header BoxSize {hdr['BoxSize']!r} (shape {raw.shape}): expected a number "
+                             f"or {ndim}" + (" to 3" if ndim < 3 else "") + " lengths")
+        raw = raw.astype(np.float64).ravel()
+        if np.all(raw[: max(1, min(raw.size, ndim))] > 0):
+            file_box = np.full(3, raw[0]) if raw.size == 1 else np.concatenate([raw, np.full(3 - raw.size, raw[0])])
+            file_box = file_box * f_l
+            # only the used components count: a 2D file's third BoxSize entry (SWIFT writes e.g. 0.1) is ignored
             rel = np.abs(file_box[:ndim] - box[:ndim]) / box[:ndim]
             if np.any(rel > BOX_RTOL):
                 raise ValueError(
@@ -252,34 +271,84 @@ def _check_header(fpath: Path, hdr: dict, f_l: float, box: np.ndarray, params: P
                             "the run starts at time_begin", fpath, key, a_file, a)
 
 
+def _read_dataset(g: h5py.Group, name: str, where: str) -> np.ndarray:
+    """The dataset ``name`` of ``g`` as an array; any integer or float width, anything else refused."""
+    try:
+        arr = np.asarray(g[name][...])
+    except (OSError, TypeError, ValueError) as exc:
+        raise ValueError(f"{where}/{name}: unreadable dataset ({exc})") from None
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"{where}/{name}: non-numeric dataset (dtype {arr.dtype}, shape {arr.shape})")
+    return arr
+
+
+def _per_particle(arr: np.ndarray, name: str, where: str, n: int, width: tuple[int, int] | None) -> np.ndarray:
+    """``arr`` as ``(n,)`` (``width`` None: a scalar per particle, stored ``(n,)`` or ``(n, 1)`` as SWIFT does) or
+    ``(n, k)`` with ``width[0] <= k <= width[1]`` (a ``(n,)`` dataset is ``(n, 1)``).  Wrong shapes and lengths
+    raise ValueError naming the dataset and its shape."""
+    shape = arr.shape
+    if width is None:
+        if arr.ndim == 2 and shape[1] == 1:
+            arr = arr[:, 0]
+        if arr.ndim != 1:
+            raise ValueError(f"{where}/{name}: expected shape ({n},) or ({n}, 1) (one value per particle), "
+                             f"got {shape}")
+    else:
+        if arr.ndim == 1:
+            arr = arr[:, None]
+        lo, hi = width
+        want = f"({n}, {lo})" if lo == hi else f"({n}, k) with {lo} <= k <= {hi}"
+        if arr.ndim != 2 or not lo <= arr.shape[1] <= hi:
+            raise ValueError(f"{where}/{name}: expected shape {want}, got {shape}")
+    if arr.shape[0] != n:
+        raise ValueError(f"{where}/{name}: shape {shape} has {arr.shape[0]} entries but Coordinates has {n}")
+    return arr
+
+
+def _ids(arr: np.ndarray, where: str) -> np.ndarray:
+    """ParticleIDs of any integer width (or integral floats) as int64; non-negative and within int64."""
+    name = f"{where}/ParticleIDs"
+    if arr.size == 0:
+        return arr.astype(np.int64)
+    if arr.dtype.kind == "f":
+        if not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
+            raise ValueError(f"{name}: non-integer IDs (dtype {arr.dtype}, shape {arr.shape})")
+        if np.any(arr < 0) or np.any(arr >= 2.0**63):
+            raise ValueError(f"{name}: IDs must lie in [0, 2^63); got min {arr.min()}, max {arr.max()}")
+        return arr.astype(np.int64)
+    if arr.dtype.kind == "u":
+        top = arr.max()
+        if int(top) > np.iinfo(np.int64).max:
+            raise ValueError(f"{name}: ID {int(top)} does not fit a signed 64-bit integer (dtype {arr.dtype})")
+        return arr.astype(np.int64)
+    low = arr.min()
+    if low < 0:
+        raise ValueError(f"{name}: negative ID {int(low)} (IDs must be non-negative)")
+    return arr.astype(np.int64)
+
+
 def _read_group(g: h5py.Group, where: str, ptype: int, table_mass: float, ndim: int) -> dict | None:
     """The raw (file-unit) arrays of one particle group of one file; None if it holds no particles."""
     if "Coordinates" not in g:
         raise ValueError(f"{where}/Coordinates: dataset missing")
-    pos = np.asarray(g["Coordinates"][...], dtype=np.float64)
-    if pos.ndim == 1:
-        pos = pos[:, None]
-    if pos.ndim != 2 or pos.shape[1] < ndim or pos.shape[1] > 3:
-        raise ValueError(f"{where}/Coordinates: expected shape (N, 3), got {pos.shape}")
-    n = pos.shape[0]
+    raw = _read_dataset(g, "Coordinates", where)
+    if raw.ndim == 0:
+        raise ValueError(f"{where}/Coordinates: expected shape (N, 3), got {raw.shape}")
+    n = raw.shape[0]
     if n == 0:
         return None
+    pos = _per_particle(raw, "Coordinates", where, n, (ndim, 3)).astype(np.float64)
     full = np.zeros((n, 3))
     full[:, : pos.shape[1]] = pos
     out = {"Coordinates": full}
 
-    def get(name):
+    def get(name, width=None):
         if name not in g:
             return None
-        arr = np.asarray(g[name][...], dtype=np.float64 if name != "ParticleIDs" else np.int64)
-        if arr.shape[0] != n:
-            raise ValueError(f"{where}/{name}: has {arr.shape[0]} entries but Coordinates has {n}")
-        return arr
+        return _per_particle(_read_dataset(g, name, where), name, where, n, width)
 
-    vel = get("Velocities")
+    vel = get("Velocities", (ndim, 3))
     if vel is not None:
-        if vel.ndim == 1:
-            vel = vel[:, None]
         v3 = np.zeros((n, 3))
         v3[:, : vel.shape[1]] = vel
         out["Velocities"] = v3
@@ -289,13 +358,15 @@ def _read_group(g: h5py.Group, where: str, ptype: int, table_mass: float, ndim: 
             mass = np.full(n, table_mass)
         else:
             raise ValueError(f"{where}/Masses: dataset missing and MassTable[{ptype}] is 0")
-    out["Masses"] = mass
-    for name in ("ParticleIDs", "InternalEnergy", "Entropy"):
-        if ptype != 0 and name in ("InternalEnergy", "Entropy"):
-            continue
-        arr = get(name)
-        if arr is not None:
-            out[name] = arr
+    out["Masses"] = mass.astype(np.float64)
+    ids = get("ParticleIDs")
+    if ids is not None:
+        out["ParticleIDs"] = _ids(ids, where)
+    if ptype == 0:
+        for name in ("InternalEnergy", "Entropy"):
+            arr = get(name)
+            if arr is not None:
+                out[name] = arr.astype(np.float64)
     return out
 
 
