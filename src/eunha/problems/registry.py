@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 
-from . import cosmological, file, glass, plummer, riemann, sedov, single_population, two_body, uniform_box, zeldovich
+from . import (cosmological, file, glass, gresho, plummer, riemann, sedov, single_population,
+               two_body, uniform_box, zeldovich)
 from .base import Problem
 
 __all__ = ["BUILTIN", "PROBLEMS", "get_problem", "register_problem", "unregister_problem", "problem_view"]
@@ -27,6 +28,7 @@ BUILTIN: tuple[Problem, ...] = (
     glass.PROBLEM,
     uniform_box.PROBLEM,
     single_population.PROBLEM,
+    gresho.PROBLEM,
 )
 
 #: every known problem by its InitialConditions.type
