@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 
-from . import (cosmological, file, glass, gresho, plummer, riemann, sedov, single_population,
+from . import (cosmological, file, glass, gresho, kelvin_helmholtz, plummer, riemann, sedov, single_population,
                two_body, uniform_box, zeldovich)
 from .base import Problem
 
@@ -29,6 +29,7 @@ BUILTIN: tuple[Problem, ...] = (
     uniform_box.PROBLEM,
     single_population.PROBLEM,
     gresho.PROBLEM,
+    kelvin_helmholtz.PROBLEM,
 )
 
 #: every known problem by its InitialConditions.type
