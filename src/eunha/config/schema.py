@@ -301,9 +301,13 @@ class HydroSection(_Section):
 
     enabled: bool = Field(True, description="Compute hydrodynamic forces on gas particles.")
     scheme: str = Field(
-        "entropy_sph", description="Hydro scheme (eunha.hydro.SCHEMES); entropy_sph: the paper's entropy-conserving SPH."
+        "entropy_sph", description="Hydro scheme (eunha.hydro.SCHEMES); entropy_sph: the paper's entropy-conserving "
+        "SPH; entropy_sph_ac: the same with artificial conduction (Price 2008) and a Cullen & Dehnen (2010) viscosity "
+        "switch, so that contact discontinuities mix (eunha.hydro.entropy_sph_ac.scheme)."
     )
-    kernel: Literal["cubic_spline"] = Field("cubic_spline", description="Smoothing kernel (Monaghan 1992).")
+    kernel: Literal["cubic_spline", "wendland_c2"] = Field(
+        "cubic_spline", description="Smoothing kernel: cubic_spline (Monaghan 1992, the paper's) or wendland_c2 "
+        "(Dehnen & Aly 2012; give it about twice the neighbours, n_ngb ~ 100 in 3D).")
     gamma: float = Field(5.0 / 3.0, gt=1.0, le=10.0, description="Adiabatic index; must be > 1.")
     n_ngb: int = Field(
         32,
@@ -312,7 +316,9 @@ class HydroSection(_Section):
         description="Number of nearest neighbours, counting the particle itself; the smoothing length "
         "(kernel support radius) is the distance to the n_ngb-th nearest gas particle (paper section 3.3).",
     )
-    alpha_viscosity: float = Field(1.0, ge=0.0, le=10.0, description="Artificial viscosity alpha (paper eq. 22).")
+    alpha_viscosity: float = Field(
+        1.0, ge=0.0, le=10.0, description="Artificial viscosity alpha (paper eq. 22); with entropy_sph_ac the "
+        "maximum alpha_max of the viscosity switch.")
     balsara_switch: bool = Field(False, description="Multiply the viscosity by the Balsara (1995) shear limiter.")
     min_density: float = Field(
         0.0, ge=0.0, description="Floor on the SPH density (internal units); 0 disables the floor."
@@ -324,8 +330,24 @@ class HydroSection(_Section):
         "(eunha.hydro.entropy_sph.scheme); off = the paper's scheme, in which entropy changes only through viscosity "
         "(a random 3D particle set gains ~3% of its energy in 0.2 time units without it: benchmarks/defaults.py).",
     )
+    conduction_alpha: float = Field(
+        1.0, ge=0.0, le=10.0, description="entropy_sph_ac only: artificial conduction coefficient alpha_c of "
+        "du/dt = sum_j m_j alpha_c (1 - max(alpha_i, alpha_j) / alpha_max) v_c (u_i - u_j) Fbar_ij / rho_ij, "
+        "v_c = sqrt(|P_i - P_j| / rho_ij) (Price 2008; 1 as in PHANTOM; off where the viscosity switch is on, as in "
+        "SPHENIX); 0 switches conduction off.",
+    )
+    viscosity_alpha_min: float = Field(
+        0.0, ge=0.0, le=10.0, description="entropy_sph_ac only: floor alpha_min of the per-particle viscosity "
+        "alpha_i of the Cullen & Dehnen (2010) switch (alpha_max = alpha_viscosity).",
+    )
+    viscosity_decay_length: float = Field(
+        0.1, ge=0.0, le=10.0, description="entropy_sph_ac only: decay length l of the viscosity switch, alpha_i "
+        "decays to its local value on tau = h / (2 l v_sig) (h the support radius; 0.1: tau = 5 h / v_sig, near "
+        "SWIFT SPHENIX's 4 h / v_sig); 0: no decay.",
+    )
 
-    @field_validator("gamma", "alpha_viscosity", "min_density")
+    @field_validator("gamma", "alpha_viscosity", "min_density", "conduction_alpha", "viscosity_alpha_min",
+                     "viscosity_decay_length")
     @classmethod
     def _fin(cls, v, info):
         return _finite(v, info.field_name)

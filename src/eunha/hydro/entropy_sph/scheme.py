@@ -30,6 +30,13 @@ two definitions of h disagree.  Where several particles share the N-th distance 
 of the member of the tied set that will be the N-th a moment later (:mod:`.hdot`), not of whichever one the
 search returned.
 
+Kernel (``Hydro.kernel``): the cubic spline of the paper, or Wendland C2 (Dehnen & Aly 2012), which is free of
+the pairing instability at large neighbour numbers but has a larger self-contribution bias and needs more
+neighbours for the same density accuracy: Dehnen & Aly recommend about n_ngb = 100 in 3D for C2 (the spline is
+used with 32-64); in 1D and 2D take about twice the spline's number.  Only the density and force loops take the
+kernel; the feedback weights (eunha.feedback.okamoto08) keep the spline, and the snapshot's SmoothingLength
+attribute still names the spline.
+
 Periodic boxes: the neighbour search uses the minimum image only, so a kernel support above half the box is
 refused with an error naming the particle (it would silently miss the further images of its neighbours).
 """
@@ -142,7 +149,7 @@ class EntropySPH(HydroScheme):
             h = out["h"]
             h[targets] = h_t
             res = sph_density(pos, vel, mass, h, targets, idx[:, :k], ndim=self.ndim, box=self.frame_box,
-                              periodic=self.periodic)
+                              periodic=self.periodic, kernel=self.params.kernel)
         if correct:
             hdot_knn = self._hdot(pos, vel, targets, dist, idx, h, k)
             hdot_assumed = h_t / self.ndim * res["div_v"]
@@ -205,7 +212,8 @@ class EntropySPH(HydroScheme):
             self.last_neighbours = (np.asarray(targets, dtype=np.int64), offsets, nb)
             res = sph_forces(pos, vel, mass, h, rho, entropy, state["f_gradh"], balsara, targets, offsets,
                              nb, ndim=self.ndim, box=self.frame_box, periodic=self.periodic, gamma=gamma,
-                             alpha=self.params.alpha_viscosity, hubble_flow=self.hubble_flow)
+                             alpha=self.params.alpha_viscosity, hubble_flow=self.hubble_flow,
+                             kernel=self.params.kernel)
         if self.params.energy_correction:
             t, drho_dh, dhdot = self._energy_terms
             if not np.array_equal(t, np.asarray(targets, dtype=np.int64)):
@@ -246,6 +254,7 @@ class EntropySPH(HydroScheme):
             gas.entropy[:] = entropy_pred
             gas.pending_internal_energy = None
         self._impose_held_energy(gas, active, entropy_pred, a)
+        self._after_density(gas, active, a, elapsed)
         t2 = _time.perf_counter()
         state = self._predicted_state(gas, active, elapsed)
         state["h"][active] = gas.h[active]
@@ -262,6 +271,10 @@ class EntropySPH(HydroScheme):
         timers["tree"] += t1 - t0
         timers["density"] += t2 - t1
         timers["force"] += t3 - t2
+
+    def _after_density(self, gas, active, a, elapsed) -> None:
+        """Hook between the density estimate of the ``active`` gas (h, rho, div v stored, comoving) and the
+        force loop; nothing here (:mod:`eunha.hydro.entropy_sph_ac` updates its viscosity switch)."""
 
     def _predicted_state(self, gas, active, elapsed) -> dict[str, np.ndarray]:
         """Comoving h and rho of every gas particle now: from the last density estimate (at the start of the
