@@ -18,7 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from eunha.analysis.kelvin_helmholtz import (analytic_initial_amplitude, kh_metrics, plot_amplitude, plot_maps)
+from eunha.analysis.kelvin_helmholtz import (
+    analytic_initial_amplitude,
+    kh_metrics,
+    plot_amplitude,
+    plot_maps,
+)
 from eunha.config import load_parameters
 from eunha.problems.kelvin_helmholtz import paper_time_scale, profile
 

@@ -12,10 +12,19 @@ import math
 import numpy as np
 import pytest
 
-from eunha.analysis.kelvin_helmholtz import analytic_initial_amplitude, mixing_fraction, mode_amplitude
+from eunha.analysis.kelvin_helmholtz import (
+    analytic_initial_amplitude,
+    mixing_fraction,
+    mode_amplitude,
+)
 from eunha.config import ConfigError, validate_parameters
-from eunha.problems.kelvin_helmholtz import (lattice_layout, make_kelvin_helmholtz, paper_time_scale, profile,
-                                             sph_density_of)
+from eunha.problems.kelvin_helmholtz import (
+    lattice_layout,
+    make_kelvin_helmholtz,
+    paper_time_scale,
+    profile,
+    sph_density_of,
+)
 from eunha.simulation import Simulation
 
 KPC = {"length_in_cm": 3.0856775814913673e21, "mass_in_g": 1.988409870698051e33, "velocity_in_cm_per_s": 1.0e5}

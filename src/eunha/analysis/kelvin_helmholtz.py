@@ -30,8 +30,15 @@ import numpy as np
 
 from ..io.snapshot import read_snapshot
 
-__all__ = ["load", "mode_amplitude", "mixing_fraction", "kh_metrics", "analytic_initial_amplitude", "plot_maps",
-           "plot_amplitude"]
+__all__ = [
+    "analytic_initial_amplitude",
+    "kh_metrics",
+    "load",
+    "mixing_fraction",
+    "mode_amplitude",
+    "plot_amplitude",
+    "plot_maps",
+]
 
 #: the mixed gas: densities strictly between these multiples of the light gas's density
 MIXING_RANGE = (1.1, 1.9)
@@ -84,7 +91,7 @@ def kh_metrics(snapshot, rho_light: float) -> dict:
     """``{"time", "M", "mixing", "n"}`` of one snapshot."""
     s = load(snapshot)
     return {"time": s["time"], "M": mode_amplitude(s["pos"], s["vel"], s["mass"], s["rho"], s["box"]),
-            "mixing": mixing_fraction(s["mass"], s["rho"], rho_light), "n": int(len(s["mass"]))}
+            "mixing": mixing_fraction(s["mass"], s["rho"], rho_light), "n": len(s["mass"])}
 
 
 def _slab(s: dict):
@@ -110,12 +117,13 @@ def plot_maps(snapshots, path, rho_light: float, title: str = "", time_unit: flo
     import matplotlib.pyplot as plt
 
     snaps = [load(p) for p in snapshots]
-    fig, axes = plt.subplots(1, len(snaps), figsize=(3.3 * len(snaps) + 0.6, 3.5), squeeze=False)
+    fig, axes = plt.subplots(1, len(snaps), figsize=(2.9 * len(snaps) + 1.0, 3.3), squeeze=False,
+                             layout="constrained")
     im = None
     for ax, s in zip(axes[0], snaps):
         pos, rho, spacing = _slab(s)
         # one marker per mean spacing (in points: the axes are ~2.9 inches for L_x)
-        size = (spacing / s["box"][0] * 2.9 * 72) ** 2 * 1.3
+        size = (spacing / s["box"][0] * 2.9 * 72) ** 2 * 2.0
         im = ax.scatter(pos[:, 0] / s["box"][0], pos[:, 1] / s["box"][1], c=rho / rho_light, s=size,
                         marker="s", linewidths=0, cmap="viridis", vmin=vmin, vmax=vmax, rasterized=True)
         ax.set_xlim(0, 1)

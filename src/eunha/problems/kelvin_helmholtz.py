@@ -41,10 +41,13 @@ project's SPH density of the initial particles (:class:`eunha.hydro.entropy_sph.
 set-up of a grid code; SPH then starts with a pressure blip at the seams).  Velocities are the analytic profiles
 at the particle positions (exact).
 
-Measured realisation of the density (SPH density / rho(y_i) - 1, 2D, Hydro.n_ngb = 32, cubic spline;
-tests/unit/test_kelvin_helmholtz.py): ``mcnally`` n_dense = 64: max |error| 0.5% for particles farther than
-0.05 from the seams (Y = 1/4, 3/4), 3.2% at the seams; n_dense = 128: 0.4% / 2.4%.  ``paper`` (step profile):
-0.25% away from the steps (|Y - 1/4|, |Y - 3/4| > 0.05), the step itself smoothed over ~ 2 h.
+Measured realisation of the density (SPH density / rho(y_i) - 1, 2D, cubic spline, tests/unit/test_kelvin_helmholtz.py):
+``mcnally`` with Hydro.n_ngb = 20: n_dense = 64: max |error| 0.73% for particles farther than 0.05 (2 L) from the
+interfaces Y = 1/4, 3/4, 1.75% everywhere (at the interfaces, where the SPH kernel smooths the steep part of the
+profile); n_dense = 128: 0.35% beyond 0.05, 0.78% beyond 0.02, 1.14% everywhere; on the plateaus the lattice
+bias of the estimate is +0.15%.  With n_ngb = 32 the smoothing is wider: 1.6% / 3.6% (64), 0.77% / 1.2% (128).
+``paper`` (a step; n_ngb = 20): 0.16% farther than 0.05 from the steps at n_dense = 64 and 128 (0.98% / 0.16%
+beyond 0.02); within ~ 2 h of a step the SPH density is the smoothed step (up to 25% off the step function).
 """
 
 from __future__ import annotations
@@ -62,8 +65,16 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..config.schema import Parameters
     from ..particles import ParticleSet
 
-__all__ = ["KelvinHelmholtzICs", "make_kelvin_helmholtz", "KHProfile", "profile", "lattice_layout",
-           "PAPER_T_S_MYR", "paper_time_scale", "PROBLEM"]
+__all__ = [
+    "PAPER_T_S_MYR",
+    "PROBLEM",
+    "KHProfile",
+    "KelvinHelmholtzICs",
+    "lattice_layout",
+    "make_kelvin_helmholtz",
+    "paper_time_scale",
+    "profile",
+]
 
 #: T_s of the paper's Figure 3 (Myr); L_box / (2 V_s) = 55.56 Myr for 1 kpc and 8.8 km/s
 PAPER_T_S_MYR = 55.52
@@ -113,7 +124,13 @@ class KHProfile:
     """The analytic set-up in box units Y = y / L_y: density, x-velocity, seed v_y and pressure (internal units)."""
 
     def __init__(self, ic: KelvinHelmholtzICs, params: Parameters):
-        from ..constants import KM_CM, KPC_CM, SOLAR_MASS_G, specific_energy_from_temperature, unit_triplet
+        from ..constants import (
+            KM_CM,
+            KPC_CM,
+            SOLAR_MASS_G,
+            specific_energy_from_temperature,
+            unit_triplet,
+        )
 
         self.setup = ic.setup
         self.gamma = float(params.Hydro.gamma)
@@ -227,9 +244,9 @@ def lattice_layout(params: Parameters) -> dict:
     mu_dense = float(prof.column_mass(0.75) - prof.column_mass(0.25)) * box[1]
     layers = {}
     for name, a, mu_layer in (("dense", a_dense, mu_dense), ("light", a_light, mu_tot - mu_dense)):
-        nx = max(1, int(round(box[0] / a)))
-        nz = max(1, int(round(box[2] / a))) if ndim == 3 else 1
-        rows = max(1, int(round(mu_layer * area / (m0 * nx * nz))))
+        nx = max(1, round(box[0] / a))
+        nz = max(1, round(box[2] / a)) if ndim == 3 else 1
+        rows = max(1, round(mu_layer * area / (m0 * nx * nz)))
         layers[name] = (nx, rows, nz)
     n = sum(nx * rows * nz for nx, rows, nz in layers.values())
     layers["mass"] = mu_tot * area / n
