@@ -77,16 +77,19 @@ def _run_2d(tmp_path, monkeypatch, gas, scheme, t_end, hydro=None, ti=None):
 
 # -- Riemann problems ----------------------------------------------------------------------------------------
 #: the paper scheme's tolerances (tests/validation/test_riemann.py), and where entropy_sph_ac exceeds them its
-#: own (measured value + ~25%).  Measured with entropy_sph_ac at these resolutions (L1 of rho, v, P):
-#: problem 1 0.0127, 0.0258, 0.0160; problem 2 0.0118, 0.0059, 0.0144; problem 3 0.0571, 0.0260, 0.0214 (paper
-#: scheme 0.0099, 0.0157, 0.0138 / 0.0109, 0.0046, 0.0137 / 0.0264, 0.0101, 0.0224).  Over the paper's bounds:
-#: problem 1 L1(v) (less viscosity where the switch has decayed: post-shock ringing and rarefaction noise with 7
-#: neighbours), problem 1 L1(rho) by 1%, problem 3 L1(rho) and L1(v) (conduction widens the contact in front
-#: of the thin shell -- and removes its pressure blip: L1(P) is lower than the paper scheme's).
+#: own (measured value + ~25%).  Measured with entropy_sph_ac (defaults: alpha_max 2, alpha_min 0.5, Balsara
+#: factor) at these resolutions (L1 of rho, v, P): problem 1 0.0116, 0.0205, 0.0140; problem 2 0.0115, 0.0050,
+#: 0.0142; problem 3 0.0444, 0.0112, 0.0164 (paper scheme 0.0099, 0.0157, 0.0138 / 0.0109, 0.0046, 0.0137 /
+#: 0.0264, 0.0101, 0.0224).  Over the paper's bounds: problem 1 L1(v) by 2% (less viscosity where the switch has
+#: decayed to alpha_min: post-shock ringing and rarefaction noise with 7 neighbours; alpha_min 0.6 gives 0.0191
+#: but mixes a Kelvin-Helmholtz layer a little less) and problem 3 L1(rho) (conduction widens the contact in the
+#: thin post-shock shell, where alpha has decayed; 0.0265 without conduction -- and removes its pressure blip:
+#: L1(P) is lower than the paper scheme's).  Before the alpha_min / alpha_max / Balsara defaults: 0.0127, 0.0258,
+#: 0.0160 and 0.0571, 0.0260, 0.0214.
 CASES = [
-    ("problem1", 600, 0.2, (0.016, 0.032, 0.0175)),
-    ("problem2", 320, 0.15, (0.014, 0.0075, 0.0175)),
-    ("problem3", 320, 0.012, (0.071, 0.032, 0.028)),
+    ("problem1", 600, 0.2, (0.0125, 0.026, 0.0175)),
+    ("problem2", 320, 0.15, (0.014, 0.006, 0.0175)),
+    ("problem3", 320, 0.012, (0.055, 0.013, 0.028)),
 ]
 
 
@@ -106,8 +109,8 @@ def test_riemann(problem, n_left, t_cmp, tols, tmp_path):
 
 
 # -- Sedov -------------------------------------------------------------------------------------------------
-#: measured at 24^3, t = 0.1: shock radius -2.0% (the paper scheme: -2.0%), energy error 2.0% (paper scheme
-#: 0.91%), peak binned density 2.08 (2.07)
+#: measured at 24^3, t = 0.1: shock radius -0.3% (the paper scheme: -2.0%), energy error 1.3% (paper scheme
+#: 0.91%), peak binned density 1.95 (2.07)
 SEDOV_RADIUS_TOL = 0.03
 SEDOV_ENERGY_TOL = 0.03
 
@@ -126,7 +129,7 @@ def test_sedov_24(tmp_path):
 
 # -- hydrostatic contact -----------------------------------------------------------------------------------
 #: rms of P / <P> - 1 over all particles at t = 1 (2 sound crossings of the band), 24 x 24 outer lattice:
-#: entropy_sph 0.115 (max deviation 34%: the pressure blip at the density jump), entropy_sph_ac 0.047 (max 8%)
+#: entropy_sph 0.115 (max deviation 34%: the pressure blip at the density jump), entropy_sph_ac 0.043 (max 8%)
 CONTACT_SCATTER_TOL = 0.06
 #: the band's centre rows: entropy_sph 4.062, entropy_sph_ac 4.124 (lattice kernel sum bias ~ +1.5%)
 CONTACT_DENSITY_RTOL = 0.05
@@ -147,7 +150,7 @@ def test_hydrostatic_contact(tmp_path, monkeypatch):
 
 # -- conservation ----------------------------------------------------------------------------------------
 #: total energy over t = 0.3 in a periodic 24^2 box with random velocities (rms 0.5 per component, c = 1.29),
-#: one global step: entropy_sph 1.1e-4, entropy_sph_ac 1.4e-4 (conduction conserves sum m u pair by pair)
+#: one global step: entropy_sph 1.1e-4, entropy_sph_ac 3.5e-5 (conduction conserves sum m u pair by pair)
 ENERGY_TOL = 3e-4
 #: |sum m v| / sum m |v|: both schemes 2e-16
 MOMENTUM_TOL = 1e-13

@@ -337,8 +337,17 @@ class HydroSection(_Section):
         "SPHENIX); 0 switches conduction off.",
     )
     viscosity_alpha_min: float = Field(
-        0.0, ge=0.0, le=10.0, description="entropy_sph_ac only: floor alpha_min of the per-particle viscosity "
-        "alpha_i of the Cullen & Dehnen (2010) switch (alpha_max = alpha_viscosity).",
+        0.5, ge=0.0, le=10.0, description="entropy_sph_ac only: floor alpha_min of the per-particle viscosity "
+        "alpha_i of the Cullen & Dehnen (2010) switch (with viscosity_balsara the floor is removed in shear flows; "
+        "keeps the 1D Riemann problems near the paper scheme's errors).",
+    )
+    viscosity_alpha_max: float | None = Field(
+        2.0, ge=0.0, le=10.0, description="entropy_sph_ac only: maximum alpha_max of the viscosity switch (2 as in "
+        "SPHENIX); null: alpha_viscosity.",
+    )
+    viscosity_balsara: bool = Field(
+        True, description="entropy_sph_ac only: multiply the switched viscosity by the Balsara (1995) factor, as "
+        "SPHENIX does (balsara_switch: true also turns it on).",
     )
     viscosity_decay_length: float = Field(
         0.1, ge=0.0, le=10.0, description="entropy_sph_ac only: decay length l of the viscosity switch, alpha_i "
@@ -351,6 +360,11 @@ class HydroSection(_Section):
     @classmethod
     def _fin(cls, v, info):
         return _finite(v, info.field_name)
+
+    @field_validator("viscosity_alpha_max")
+    @classmethod
+    def _fin_opt(cls, v, info):
+        return v if v is None else _finite(v, info.field_name)
 
     @field_validator("scheme")
     @classmethod

@@ -31,13 +31,19 @@ discontinuities (Kelvin-Helmholtz rolls; Agertz et al. 2007) while keeping shock
                  = alpha_loc + (alpha_i - alpha_loc) exp(-dt_i / tau_i)   otherwise,   tau_i = h_i / (2 l v_sig,i)
        alpha_i   = clip(alpha_i, alpha_min, alpha_max)
 
-   with ``alpha_max = Hydro.alpha_viscosity``, ``alpha_min = Hydro.viscosity_alpha_min`` (0),
+   with ``alpha_max = Hydro.viscosity_alpha_max`` (2, SPHENIX's; ``null``: ``Hydro.alpha_viscosity``),
+   ``alpha_min = Hydro.viscosity_alpha_min`` (0.5),
    ``l = Hydro.viscosity_decay_length`` (0.1), ``c_i`` the sound speed, ``v_sig,i`` the signal velocity of the
    particle's last force loop (``vsig``), ``h_i`` the kernel support radius (this code's smoothing length; it is
    SPHENIX's H too).  The convergence condition and ``c_i^2`` (not ``v_sig,i^2``) in alpha_loc are SWIFT's
    (src/hydro/SPHENIX/hydro.h, hydro_prepare_force): with v_sig^2 (>= 4 c^2) and conduction off, problem 1's L1(v)
    was 0.038 and problem 3's L1(rho) 0.17 (0.024 and 0.040 with c^2).  The pair viscosity uses ``alpha_ij = (alpha_i + alpha_j) / 2``
-   times the Balsara factor if ``Hydro.balsara_switch``.  New particles start at ``alpha_max`` (the field's NaN
+   times the Balsara factor if ``Hydro.viscosity_balsara`` (default, as SPHENIX) or ``Hydro.balsara_switch``.  The
+   floor alpha_min with the Balsara factor is what keeps the 1D Riemann problems near the paper scheme (the
+   rarefaction and post-shock noise of 7 neighbours needs some viscosity: alpha_min = 0 gave problem 1 L1(v)
+   0.026, problem 3 L1(v) 0.026; 0.5 gives 0.021 and 0.011) while the Balsara factor removes it in shear flows (a
+   Kelvin-Helmholtz layer mixes as with alpha_min = 0; without the factor alpha_min = 0.5 halves the mode
+   amplitude).  New particles start at ``alpha_max`` (the field's NaN
    default is replaced at the first update), i.e. as the paper's scheme; alpha is kept in restart files and
    written to snapshots as ``ViscosityParameters`` (SWIFT's name).  alpha is not updated where dt_i = 0 (the
    first force computation) or v_sig,i = 0.
@@ -71,7 +77,8 @@ class EntropySPHAC(EntropySPH):
     """Entropy SPH with artificial conduction (Price 2008) and the Cullen & Dehnen (2010) viscosity switch.
 
     Parameters as :class:`~eunha.hydro.entropy_sph.scheme.EntropySPH`; uses ``Hydro.conduction_alpha``,
-    ``Hydro.alpha_viscosity`` (alpha_max), ``Hydro.viscosity_alpha_min`` and ``Hydro.viscosity_decay_length``.
+    ``Hydro.viscosity_alpha_max`` (or ``Hydro.alpha_viscosity``), ``Hydro.viscosity_alpha_min``,
+    ``Hydro.viscosity_balsara`` and ``Hydro.viscosity_decay_length``.
     """
 
     FIELDS = EntropySPH.FIELDS + (
@@ -83,7 +90,8 @@ class EntropySPHAC(EntropySPH):
 
     def __init__(self, params, ndim, box, periodic, leaf_size: int = 8):
         super().__init__(params, ndim, box, periodic, leaf_size)
-        self.alpha_max = float(params.alpha_viscosity)
+        amax = params.viscosity_alpha_max
+        self.alpha_max = float(params.alpha_viscosity if amax is None else amax)
         self.alpha_min = min(float(params.viscosity_alpha_min), self.alpha_max)
         self.decay_length = float(params.viscosity_decay_length)
         self.alpha_cond = float(params.conduction_alpha)
@@ -136,7 +144,7 @@ class EntropySPHAC(EntropySPH):
         gamma = self.gamma
         h = state["h"]
         rho = state["rho"]
-        if self.params.balsara_switch:
+        if self.params.balsara_switch or self.params.viscosity_balsara:
             c = np.sqrt(gamma * entropy * rho ** (gamma - 1.0))
             balsara = balsara_switch(state["div_v"], state["curl_v"], c, h)
         else:
