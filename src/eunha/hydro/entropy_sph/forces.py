@@ -123,18 +123,24 @@ def particle_state(rho, entropy, f_gradh, h, gamma, ndim, kid, fp, cs, hinv, gno
 
 @njit(cache=True, parallel=True)
 def force_loop(
-    pos, vel, mass, h, rho, balsara, fp, cs, hinv, gnorm, targets, offsets, nb_idx,
-    ndim, box, periodic, kid, gamma, alpha, hubble_flow,
-    acc_p, acc_v, dadt, vsig_max,
+    pos, vel, mass, h, rho, balsara, alpha_visc, fp, cs, hinv, gnorm, targets, offsets, nb_idx,
+    ndim, box, periodic, kid, gamma, hubble_flow, press, uint, alpha_cond, alpha_max,
+    acc_p, acc_v, dadt, dudt_cond, vsig_max,
 ):
-    """Numba force loop (equations in the module docstring).
+    """Numba force loop (equations in the module docstring), shared by the paper's scheme and
+    :mod:`eunha.hydro.entropy_sph_ac`.
 
-    ``fp, cs, hinv, gnorm`` come from :func:`particle_state`.  Outputs (overwritten, length n):
-    ``acc_p`` (n, 3) pressure acceleration, ``acc_v`` (n, 3) viscous acceleration, ``dadt``
-    entropy rate, ``vsig_max`` maximum signal velocity.
+    ``fp, cs, hinv, gnorm`` come from :func:`particle_state`; ``alpha_visc`` (N,) holds each particle's viscosity
+    coefficient, and a pair uses ``alpha_ij = (alpha_i + alpha_j) / 2`` (all equal: the paper's alpha, bit for
+    bit).  With ``alpha_cond > 0`` the loop adds the artificial conduction of :mod:`eunha.hydro.entropy_sph_ac`
+    (``press``, ``uint``: pressures and specific energies of all particles; otherwise they are not read and may
+    be empty; ``alpha_max`` > 0 enables its limiter ``1 - max(alpha_i, alpha_j) / alpha_max``).  Outputs
+    (overwritten, length n): ``acc_p`` (n, 3) pressure acceleration, ``acc_v`` (n, 3) viscous acceleration,
+    ``dadt`` entropy rate, ``dudt_cond`` the conductive du/dt (0 without conduction), ``vsig_max`` maximum
+    signal velocity.
     """
     n = targets.shape[0]
-    half_alpha = 0.5 * alpha
+    conduct = alpha_cond > 0.0
     for t in prange(n):
         i = targets[t]
         xi0 = pos[i, 0]
@@ -150,6 +156,9 @@ def force_loop(
         c_i = cs[i]
         rho_i = rho[i]
         b_i = balsara[i]
+        al_i = alpha_visc[i]
+        p_i = press[i] if conduct else 0.0
+        u_i = uint[i] if conduct else 0.0
         ap0 = 0.0
         ap1 = 0.0
         ap2 = 0.0
@@ -157,6 +166,7 @@ def force_loop(
         av1 = 0.0
         av2 = 0.0
         da = 0.0
+        du = 0.0
         vsig = 2.0 * c_i
         for p in range(offsets[t], offsets[t + 1]):
             j = nb_idx[p]
@@ -178,12 +188,21 @@ def force_loop(
             rinv = 1.0 / r
             dwi = gn_i * kernel_shape_dq(r * hinv_i, ndim, kid)
             dwj = gnorm[j] * kernel_shape_dq(r * hinv[j], ndim, kid)
+            fbar = 0.5 * (dwi + dwj)
+            rho_ij = 0.5 * (rho_i + rho[j])
             mj = mass[j]
             # pressure (grad-h) term; the bracket is symmetric in (i, j)
             sp = mj * (fp_i * dwi + fp[j] * dwj) * rinv
             ap0 -= sp * dx
             ap1 -= sp * dy
             ap2 -= sp * dz
+            if conduct and rho_ij > 0.0:  # pairwise antisymmetric in (u_i - u_j)
+                lim = 1.0
+                if alpha_max > 0.0:
+                    lim = 1.0 - max(al_i, alpha_visc[j]) / alpha_max
+                if lim > 0.0:
+                    vc = math.sqrt(abs(p_i - press[j]) / rho_ij)
+                    du += mj * lim * vc * (u_i - uint[j]) / rho_ij * fbar
             dv0 = vi0 - vel[j, 0]
             dv1 = vi1 - vel[j, 1]
             dv2 = vi2 - vel[j, 2]
@@ -192,8 +211,9 @@ def force_loop(
                 vs = cij - 3.0 * w
                 if vs > vsig:
                     vsig = vs
-                visc = -half_alpha * vs * w / (0.5 * (rho_i + rho[j])) * (0.5 * (b_i + balsara[j]))
-                sv = mj * visc * (0.5 * (dwi + dwj))
+                alpha_ij = 0.5 * (al_i + alpha_visc[j])
+                visc = -0.5 * alpha_ij * vs * w / rho_ij * (0.5 * (b_i + balsara[j]))
+                sv = mj * visc * fbar
                 da += sv * w
                 sv *= rinv
                 av0 -= sv * dx
@@ -207,8 +227,13 @@ def force_loop(
         acc_v[t, 0] = av0
         acc_v[t, 1] = av1
         acc_v[t, 2] = av2
+        du *= alpha_cond
+        dudt_cond[t] = du
         if rho_i > 0.0:
-            dadt[t] = 0.5 * (gamma - 1.0) * da / rho_i ** (gamma - 1.0)
+            rate = 0.5 * (gamma - 1.0) * da
+            if conduct:
+                rate += (gamma - 1.0) * du
+            dadt[t] = rate / rho_i ** (gamma - 1.0)
         else:
             dadt[t] = 0.0
         vsig_max[t] = vsig
@@ -313,11 +338,13 @@ def sph_forces(
     acc_p = np.empty((n, 3))
     acc_v = np.empty((n, 3))
     dadt = np.empty(n)
+    dudt = np.empty(n)
     vsig = np.empty(n)
+    none = np.zeros(0)
     force_loop(
-        pos, vel, mass, h, rho, balsara, fp, cs, hinv, gnorm, targets, offsets, nb_idx,
-        int(ndim), box3, bool(periodic), kid, float(gamma), float(alpha), float(hubble_flow),
-        acc_p, acc_v, dadt, vsig,
+        pos, vel, mass, h, rho, balsara, np.full(npart, float(alpha)), fp, cs, hinv, gnorm, targets, offsets,
+        nb_idx, int(ndim), box3, bool(periodic), kid, float(gamma), float(hubble_flow), none, none, 0.0, 0.0,
+        acc_p, acc_v, dadt, dudt, vsig,
     )
     h_over_vsig = np.full(n, np.inf)
     np.divide(h[targets], vsig, out=h_over_vsig, where=vsig > 0.0)

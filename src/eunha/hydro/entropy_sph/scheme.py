@@ -201,7 +201,7 @@ class EntropySPH(HydroScheme):
         gamma = self.gamma
         h = state["h"]
         rho = state["rho"]
-        if self.params.balsara_switch:
+        if self._uses_balsara():
             c = np.sqrt(gamma * entropy * rho ** (gamma - 1.0))
             balsara = balsara_switch(state["div_v"], state["curl_v"], c, h)
         else:
@@ -210,10 +210,7 @@ class EntropySPH(HydroScheme):
         with threads_for(len(targets) * self.params.n_ngb):
             offsets, nb = neighbours_within(self._tree, h, targets, symmetric=True)
             self.last_neighbours = (np.asarray(targets, dtype=np.int64), offsets, nb)
-            res = sph_forces(pos, vel, mass, h, rho, entropy, state["f_gradh"], balsara, targets, offsets,
-                             nb, ndim=self.ndim, box=self.frame_box, periodic=self.periodic, gamma=gamma,
-                             alpha=self.params.alpha_viscosity, hubble_flow=self.hubble_flow,
-                             kernel=self.params.kernel)
+            res = self._pair_forces(pos, vel, mass, entropy, state, balsara, targets, offsets, nb)
         if self.params.energy_correction:
             t, drho_dh, dhdot = self._energy_terms
             if not np.array_equal(t, np.asarray(targets, dtype=np.int64)):
@@ -221,6 +218,16 @@ class EntropySPH(HydroScheme):
             corr = (gamma - 1.0) * entropy[targets] * drho_dh * dhdot / rho[targets]
             res["dentropy_dt"] = res["dentropy_dt"] - corr
         return res
+
+    def _uses_balsara(self) -> bool:
+        """Whether the viscosity carries the Balsara factor."""
+        return bool(self.params.balsara_switch)
+
+    def _pair_forces(self, pos, vel, mass, entropy, state, balsara, targets, offsets, nb) -> dict:
+        """The force loop over the neighbour lists (:func:`eunha.hydro.entropy_sph.forces.sph_forces`)."""
+        return sph_forces(pos, vel, mass, state["h"], state["rho"], entropy, state["f_gradh"], balsara, targets,
+                          offsets, nb, ndim=self.ndim, box=self.frame_box, periodic=self.periodic, gamma=self.gamma,
+                          alpha=self.params.alpha_viscosity, hubble_flow=self.hubble_flow, kernel=self.params.kernel)
 
     def _check_support(self, gas, idx, h) -> None:
         """Periodic runs use the minimum image only: a kernel support above half the box would miss the

@@ -1,7 +1,7 @@
-"""Force loop of entropy SPH with artificial conduction and per-particle viscosity (``entropy_sph_ac``).
+"""Forces of entropy SPH with artificial conduction and per-particle viscosity (``entropy_sph_ac``).
 
-This is :func:`eunha.hydro.entropy_sph.forces.force_loop` (pressure force with grad-h terms, paper eq. 18;
-Monaghan 1997 signal-velocity viscosity, eqs. 20-24) with two changes; the equations of that module's docstring
+The loop is the paper scheme's :func:`eunha.hydro.entropy_sph.forces.force_loop` (pressure force with grad-h
+terms, paper eq. 18; Monaghan 1997 signal-velocity viscosity, eqs. 20-24) with its two options on; the equations of that module's docstring
 hold unless stated here.  ``x_ij = x_i - x_j`` (minimum image), ``r = |x_ij|``, ``F_i = dW/dr(r, h_i)`` (<= 0),
 ``Fbar_ij = (F_i + F_j) / 2``, ``rho_ij = (rho_i + rho_j) / 2``.
 
@@ -35,124 +35,13 @@ unit time.  The caller passes physical quantities in cosmological runs (the kern
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit, prange
 
 from eunha.hydro.entropy_sph.density import _prepare_common
-from eunha.hydro.entropy_sph.forces import particle_state
-from eunha.hydro.kernels import kernel_id, kernel_shape_dq, min_image
+from eunha.hydro.entropy_sph.forces import force_loop, particle_state
+from eunha.hydro.kernels import kernel_id
 
-__all__ = ["sph_forces_ac", "force_loop_ac"]
-
-
-@njit(cache=True, parallel=True)
-def force_loop_ac(
-    pos, vel, mass, h, rho, balsara, alpha_visc, press, uint, fp, cs, hinv, gnorm, targets, offsets, nb_idx,
-    ndim, box, periodic, kid, gamma, alpha_cond, alpha_max, hubble_flow,
-    acc_p, acc_v, dadt, dudt_cond, vsig_max,
-):
-    """Numba force loop (equations in the module docstring).
-
-    ``fp, cs, hinv, gnorm`` come from :func:`~eunha.hydro.entropy_sph.forces.particle_state`; ``alpha_visc``,
-    ``press``, ``uint`` are the per-particle viscosity coefficients, pressures and specific internal energies
-    of all particles.  Outputs (overwritten, length n): ``acc_p``, ``acc_v`` (n, 3), ``dadt`` entropy rate
-    (viscosity + conduction), ``dudt_cond`` conductive du/dt, ``vsig_max``.
-    """
-    n = targets.shape[0]
-    for t in prange(n):
-        i = targets[t]
-        xi0 = pos[i, 0]
-        xi1 = pos[i, 1]
-        xi2 = pos[i, 2]
-        vi0 = vel[i, 0]
-        vi1 = vel[i, 1]
-        vi2 = vel[i, 2]
-        hi = h[i]
-        hinv_i = hinv[i]
-        gn_i = gnorm[i]
-        fp_i = fp[i]
-        c_i = cs[i]
-        rho_i = rho[i]
-        b_i = balsara[i]
-        al_i = alpha_visc[i]
-        p_i = press[i]
-        u_i = uint[i]
-        ap0 = 0.0
-        ap1 = 0.0
-        ap2 = 0.0
-        av0 = 0.0
-        av1 = 0.0
-        av2 = 0.0
-        da = 0.0
-        du = 0.0
-        vsig = 2.0 * c_i
-        for p in range(offsets[t], offsets[t + 1]):
-            j = nb_idx[p]
-            if j == i:
-                continue
-            dx = min_image(xi0 - pos[j, 0], box[0], periodic)
-            dy = min_image(xi1 - pos[j, 1], box[1], periodic)
-            dz = min_image(xi2 - pos[j, 2], box[2], periodic)
-            r = math.sqrt(dx * dx + dy * dy + dz * dz)
-            hj = h[j]
-            if r >= hi and r >= hj:
-                continue
-            cij = c_i + cs[j]
-            if r == 0.0:
-                if cij > vsig:
-                    vsig = cij
-                continue
-            rinv = 1.0 / r
-            dwi = gn_i * kernel_shape_dq(r * hinv_i, ndim, kid)
-            dwj = gnorm[j] * kernel_shape_dq(r * hinv[j], ndim, kid)
-            fbar = 0.5 * (dwi + dwj)
-            mj = mass[j]
-            rho_ij = 0.5 * (rho_i + rho[j])
-            sp = mj * (fp_i * dwi + fp[j] * dwj) * rinv
-            ap0 -= sp * dx
-            ap1 -= sp * dy
-            ap2 -= sp * dz
-            # conduction: pairwise antisymmetric in (u_i - u_j)
-            if rho_ij > 0.0:
-                lim = 1.0
-                if alpha_max > 0.0:
-                    lim = 1.0 - max(al_i, alpha_visc[j]) / alpha_max
-                if lim > 0.0:
-                    vc = math.sqrt(abs(p_i - press[j]) / rho_ij)
-                    du += mj * lim * vc * (u_i - uint[j]) / rho_ij * fbar
-            dv0 = vi0 - vel[j, 0]
-            dv1 = vi1 - vel[j, 1]
-            dv2 = vi2 - vel[j, 2]
-            w = (dv0 * dx + dv1 * dy + dv2 * dz) * rinv + hubble_flow * r
-            if w < 0.0:
-                vs = cij - 3.0 * w
-                if vs > vsig:
-                    vsig = vs
-                alpha_ij = 0.5 * (al_i + alpha_visc[j])
-                visc = -0.5 * alpha_ij * vs * w / rho_ij * (0.5 * (b_i + balsara[j]))
-                sv = mj * visc * fbar
-                da += sv * w
-                sv *= rinv
-                av0 -= sv * dx
-                av1 -= sv * dy
-                av2 -= sv * dz
-            elif cij > vsig:
-                vsig = cij
-        acc_p[t, 0] = ap0
-        acc_p[t, 1] = ap1
-        acc_p[t, 2] = ap2
-        acc_v[t, 0] = av0
-        acc_v[t, 1] = av1
-        acc_v[t, 2] = av2
-        du *= alpha_cond
-        dudt_cond[t] = du
-        if rho_i > 0.0:
-            dadt[t] = (gamma - 1.0) * (0.5 * da + du) / rho_i ** (gamma - 1.0)
-        else:
-            dadt[t] = 0.0
-        vsig_max[t] = vsig
+__all__ = ["sph_forces_ac"]
 
 
 def sph_forces_ac(
@@ -224,10 +113,10 @@ def sph_forces_ac(
     dadt = np.empty(n)
     dudt = np.empty(n)
     vsig = np.empty(n)
-    force_loop_ac(
-        pos, vel, mass, h, rho, balsara, alpha_visc, press, uint, fp, cs, hinv, gnorm, targets, offsets, nb_idx,
-        int(ndim), box3, bool(periodic), kid, g, float(alpha_cond), float(alpha_max), float(hubble_flow),
-        acc_p, acc_v, dadt, dudt, vsig,
+    force_loop(
+        pos, vel, mass, h, rho, balsara, alpha_visc, fp, cs, hinv, gnorm, targets, offsets, nb_idx,
+        int(ndim), box3, bool(periodic), kid, g, float(hubble_flow), press, uint, float(alpha_cond),
+        float(alpha_max), acc_p, acc_v, dadt, dudt, vsig,
     )
     h_over_vsig = np.full(n, np.inf)
     np.divide(h[targets], vsig, out=h_over_vsig, where=vsig > 0.0)

@@ -62,9 +62,6 @@ from __future__ import annotations
 import numpy as np
 
 from ...particles import FieldSpec
-from ...parallel import threads_for
-from ...tree import neighbours_within
-from ..entropy_sph.forces import balsara_switch
 from ..entropy_sph.scheme import EntropySPH
 from .forces import sph_forces_ac
 
@@ -139,28 +136,12 @@ class EntropySPHAC(EntropySPH):
         state["alpha_visc"] = gas.alpha_visc
         return state
 
-    def forces(self, pos, vel, mass, entropy, state, targets) -> dict[str, np.ndarray]:
-        """As :meth:`EntropySPH.forces` with per-particle alpha (``state["alpha_visc"]``) and conduction."""
-        gamma = self.gamma
-        h = state["h"]
-        rho = state["rho"]
-        if self.params.balsara_switch or self.params.viscosity_balsara:
-            c = np.sqrt(gamma * entropy * rho ** (gamma - 1.0))
-            balsara = balsara_switch(state["div_v"], state["curl_v"], c, h)
-        else:
-            balsara = np.ones_like(rho)
-        state["balsara"][:] = balsara
-        with threads_for(len(targets) * self.params.n_ngb):
-            offsets, nb = neighbours_within(self._tree, h, targets, symmetric=True)
-            self.last_neighbours = (np.asarray(targets, dtype=np.int64), offsets, nb)
-            res = sph_forces_ac(pos, vel, mass, h, rho, entropy, state["f_gradh"], balsara, state["alpha_visc"],
-                                targets, offsets, nb, ndim=self.ndim, box=self.frame_box, periodic=self.periodic,
-                                gamma=gamma, alpha_cond=self.alpha_cond, alpha_max=self.alpha_max, hubble_flow=self.hubble_flow,
-                                kernel=self.params.kernel)
-        if self.params.energy_correction:
-            t, drho_dh, dhdot = self._energy_terms
-            if not np.array_equal(t, np.asarray(targets, dtype=np.int64)):
-                raise RuntimeError("internal: energy correction needs density and forces of the same targets")
-            corr = (gamma - 1.0) * entropy[targets] * drho_dh * dhdot / rho[targets]
-            res["dentropy_dt"] = res["dentropy_dt"] - corr
-        return res
+    def _uses_balsara(self) -> bool:
+        return bool(self.params.balsara_switch or self.params.viscosity_balsara)
+
+    def _pair_forces(self, pos, vel, mass, entropy, state, balsara, targets, offsets, nb) -> dict:
+        """The shared force loop with per-particle alpha (``state["alpha_visc"]``) and conduction."""
+        return sph_forces_ac(pos, vel, mass, state["h"], state["rho"], entropy, state["f_gradh"], balsara,
+                             state["alpha_visc"], targets, offsets, nb, ndim=self.ndim, box=self.frame_box,
+                             periodic=self.periodic, gamma=self.gamma, alpha_cond=self.alpha_cond,
+                             alpha_max=self.alpha_max, hubble_flow=self.hubble_flow, kernel=self.params.kernel)
