@@ -76,28 +76,28 @@ def _run_2d(tmp_path, monkeypatch, gas, scheme, t_end, hydro=None, ti=None):
 
 
 # -- Riemann problems ----------------------------------------------------------------------------------------
-#: the paper scheme's tolerances (tests/validation/test_riemann.py), and where entropy_sph_ac exceeds them its
-#: own (measured value + ~25%).  Measured with entropy_sph_ac (defaults: alpha_max 2, alpha_min 0.5, Balsara
-#: factor) at these resolutions (L1 of rho, v, P): problem 1 0.0116, 0.0205, 0.0140; problem 2 0.0115, 0.0050,
-#: 0.0142; problem 3 0.0444, 0.0112, 0.0164 (paper scheme 0.0099, 0.0157, 0.0138 / 0.0109, 0.0046, 0.0137 /
-#: 0.0264, 0.0101, 0.0224).  Over the paper's bounds: problem 1 L1(v) by 2% (less viscosity where the switch has
-#: decayed to alpha_min: post-shock ringing and rarefaction noise with 7 neighbours; alpha_min 0.6 gives 0.0191
-#: but mixes a Kelvin-Helmholtz layer a little less) and problem 3 L1(rho) (conduction widens the contact in the
-#: thin post-shock shell, where alpha has decayed; 0.0265 without conduction -- and removes its pressure blip:
-#: L1(P) is lower than the paper scheme's).  Before the alpha_min / alpha_max / Balsara defaults: 0.0127, 0.0258,
-#: 0.0160 and 0.0571, 0.0260, 0.0214.
+#: Problems 1 and 3 at the examples' default resolution (examples/riemann/*.yml) and their tolerances (issue 2: L1 <= 0.015, 0.05,
+#: 0.08 for problems 1, 2, 3; examples/riemann/check.py), tightened to the errors measured with entropy_sph_ac
+#: plus ~30% so that a real regression fails: measured (L1 of rho, v, P) problem 1 0.0059, 0.0060, 0.0073;
+#: problem 2 0.0040, 0.0027, 0.0050; problem 3 0.0220, 0.0055, 0.0098 (the paper scheme: 0.0050, 0.0046,
+#: 0.0071 / 0.0035, 0.0023, 0.0046 / 0.0136, 0.0050, 0.0115).  Conduction widens problem 3's contact in the thin
+#: post-shock shell (L1(rho) 0.0102 at this resolution with conduction_alpha 0) and removes its pressure blip (L1(P) below
+#: the paper scheme's).  At a third of this resolution (tests/validation/test_riemann.py's cases) the scheme is
+#: over the paper scheme's own low-resolution bounds on problem 1 L1(v) (0.0205 against 0.020) and problem 3
+#: L1(rho) (0.044 against 0.034): the viscosity floor alpha_min = 0.5 leaves more post-shock ringing with 7
+#: neighbours, and conduction needs a resolved shell.
 CASES = [
-    ("problem1", 600, 0.2, (0.0125, 0.026, 0.0175)),
-    ("problem2", 320, 0.15, (0.014, 0.006, 0.0175)),
-    ("problem3", 320, 0.012, (0.055, 0.013, 0.028)),
+    ("problem1", None, 0.2, (0.0078, 0.0078, 0.0095)),
+    ("problem2", 320, 0.15, (0.014, 0.006, 0.0175)),  # a quarter of the resolution (as test_riemann.py): 0.0115, 0.0050, 0.0142
+    ("problem3", None, 0.012, (0.029, 0.0072, 0.013)),
 ]
 
 
 @pytest.mark.parametrize("problem, n_left, t_cmp, tols", CASES)
 def test_riemann(problem, n_left, t_cmp, tols, tmp_path):
     params = load_parameters(ROOT / "examples" / "riemann" / f"{problem}.yml",
-                             [AC, f"InitialConditions:particles_left={n_left}", f"Output:times=[{t_cmp}]",
-                              f"TimeIntegration:time_end={t_cmp}"])
+                             [AC, f"Output:times=[{t_cmp}]", f"TimeIntegration:time_end={t_cmp}"]
+                             + ([f"InitialConditions:particles_left={n_left}"] if n_left else []))
     summary = Simulation(params, tmp_path / problem).run()
     ic = params.InitialConditions
     errs = riemann_errors(summary.snapshots[-1], (ic.left.rho, ic.left.P, ic.left.v),
