@@ -22,23 +22,80 @@ short-range one on each particle's own step (GADGET-2's long-range step).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, prange
 
+from .parallel import threads_for
 from .particles import ParticleSet
 
 __all__ = ["Integrator", "drift_positions", "wrap_periodic"]
 
+# The per-step O(N) work (drift of every particle, velocity prediction, kicks of the active ones) runs in fused
+# numba loops: no (N, 3) temporaries, one pass over memory, threads for large sets.  Each element is computed by
+# the same floating-point operations as the numpy expressions they replace (x + v dt; v + a f_g + a_h f_h), so
+# results are bitwise those of the numpy code and independent of the thread count.
+
+
+@njit(cache=True, parallel=True)
+def _wrap_kernel(pos, box, ndim):
+    for i in prange(pos.shape[0]):
+        for d in range(ndim):
+            x = pos[i, d] % box[d]  # Python semantics, as np.mod: result in [0, L]
+            pos[i, d] = 0.0 if x >= box[d] else x  # np.mod can return exactly L for tiny negative inputs
+
+
+@njit(cache=True, parallel=True)
+def _drift_kernel(pos, vel, dt, box, ndim, periodic):
+    for i in prange(pos.shape[0]):
+        for d in range(3):
+            pos[i, d] = pos[i, d] + vel[i, d] * dt
+        if periodic:
+            for d in range(ndim):
+                x = pos[i, d] % box[d]
+                pos[i, d] = 0.0 if x >= box[d] else x
+
+
+@njit(cache=True, parallel=True)
+def _predict_kernel(vel, acc, fg, acc_h, fh, out):
+    """out = vel + acc fg[:, None] (+ acc_h fh[:, None] if acc_h has rows)."""
+    hyd = acc_h.shape[0] > 0
+    for i in prange(vel.shape[0]):
+        for d in range(3):
+            v = vel[i, d] + acc[i, d] * fg[i]
+            if hyd:
+                v += acc_h[i, d] * fh[i]
+            out[i, d] = v
+
+
+@njit(cache=True, parallel=True)
+def _kick_kernel(vel, acc, fg, acc_h, fh, act):
+    """vel[act] += acc[act] fg, then += acc_h[act] fh (two roundings, as the two numpy updates)."""
+    hyd = acc_h.shape[0] > 0
+    for t in prange(act.shape[0]):
+        i = act[t]
+        for d in range(3):
+            vel[i, d] += acc[i, d] * fg[t]
+        if hyd:
+            for d in range(3):
+                vel[i, d] += acc_h[i, d] * fh[t]
+
+
+_NO_ROWS = np.zeros((0, 3))
+
 
 def wrap_periodic(pos: np.ndarray, box: np.ndarray, ndim: int) -> None:
     """Wrap positions into [0, L) along the first ``ndim`` axes, in place."""
-    for d in range(ndim):
-        np.mod(pos[:, d], box[d], out=pos[:, d])
-        # np.mod can return exactly L for tiny negative inputs
-        pos[pos[:, d] >= box[d], d] = 0.0
+    with threads_for(pos.shape[0]):
+        _wrap_kernel(pos, np.asarray(box, dtype=np.float64), int(ndim))
 
 
 def drift_positions(pos: np.ndarray, vel: np.ndarray, dt: float) -> None:
     """x += v dt for every particle (in place); ``vel`` is the half-step velocity."""
-    pos += vel * dt
+    with threads_for(pos.shape[0]):
+        _drift_kernel(pos, vel, float(dt), np.zeros(3), 3, False)
+
+
+def _per_particle(f, n: int) -> np.ndarray:
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(f, dtype=np.float64), (n,)))
 
 
 class Integrator:
@@ -83,18 +140,24 @@ class Integrator:
         """Positions drifted from t0 to t1 (in place on ``ps.pos`` unless ``pos`` is given), wrapped."""
         pos = ps.pos if pos is None else pos
         if t1 != t0 or pos is ps.pos:
-            drift_positions(pos, ps.vel, self.clock.drift(t0, t1))
-            if self.periodic:
-                wrap_periodic(pos, self.box, self.ndim)
+            box = np.asarray(self.box, dtype=np.float64) if self.periodic else np.zeros(3)
+            with threads_for(pos.shape[0]):
+                _drift_kernel(pos, ps.vel, float(self.clock.drift(t0, t1)), box, int(self.ndim), bool(self.periodic))
         return pos
 
     def predict_velocity(self, ps: ParticleSet, t: float) -> np.ndarray:
         """vel at ``t`` from the half-step value: + acc gravkick(t_mid, t) + acc_hydro hydrokick(t_mid, t)
         (+ acc_pm gravkick(t_mid_PM, t) with a long-range step)."""
         t_mid = self.t_mid(ps)
-        out = ps.vel + ps.acc * np.asarray(self.clock.gravkick(t_mid, t))[:, None]
+        n = ps.n
+        fg = _per_particle(self.clock.gravkick(t_mid, t), n)
         if self._hydro_pairs(ps):
-            out += ps.acc_hydro * np.asarray(self.clock.hydrokick(t_mid, t))[:, None]
+            acc_h, fh = ps.acc_hydro, _per_particle(self.clock.hydrokick(t_mid, t), n)
+        else:
+            acc_h, fh = _NO_ROWS, fg
+        out = np.empty_like(ps.vel)
+        with threads_for(n):
+            _predict_kernel(ps.vel, ps.acc, fg, acc_h, fh, out)
         if self.pm_split:
             out += self.pm_prediction(ps, t)
         return out
@@ -126,10 +189,15 @@ class Integrator:
             mid = tl.t_begin + 0.5 * (tb + te) * tl.dt_base
             ends = tl.t_begin + (tb if which == "first" else te) * tl.dt_base
             t0, t1 = (ends, mid) if which == "first" else (mid, ends)
-            ps.vel[act] += ps.acc[act] * np.asarray(self.clock.gravkick(t0, t1))[:, None]
+            fg = _per_particle(self.clock.gravkick(t0, t1), act.size)
             pairs = self._hydro_pairs(ps)
             if pairs:
-                ps.vel[act] += ps.acc_hydro[act] * np.asarray(self.clock.hydrokick(t0, t1))[:, None]
+                acc_h, fh = ps.acc_hydro, _per_particle(self.clock.hydrokick(t0, t1), act.size)
+            else:
+                acc_h, fh = _NO_ROWS, fg
+            with threads_for(act.size):
+                _kick_kernel(ps.vel, ps.acc, fg, acc_h, fh, np.ascontiguousarray(act, dtype=np.int64))
+            if pairs:
                 for var, rate in pairs:
                     ps.data[var][act] += ps.data[rate][act] * self.clock.physical_time(t0, t1)
 
