@@ -291,6 +291,8 @@ class Simulation:
         """Write a restart file of the current state (or of a captured one) and return its path."""
         t0 = _time.perf_counter()
         path = write_run_restart(self, particles, state, RunError)
+        if self.hydro is not None:
+            self.hydro.invalidate_tree()  # a run resumed from this file starts with a fresh tree: so does this one
         self.restart_files.append(path)
         self.diagnostics.phase_time["io"] += _time.perf_counter() - t0
         return path

@@ -273,6 +273,8 @@ def convert_in_step(particles: dict[str, ParticleSet], ctx: StepContext, active:
             active[kind] = new_index[act[keep[act]]]
             reqs = ctx.wake.get(kind, [])
             ctx.wake[kind] = [(new_index[i[keep[i]]], b) for i, b in reqs]
+            if kind == "gas" and hydro is not None:
+                hydro.invalidate_tree()
             if kind == "gas" and hydro is not None and hydro.last_neighbours is not None:
                 hydro.last_neighbours = _remap_csr(*hydro.last_neighbours, keep, new_index)
         else:

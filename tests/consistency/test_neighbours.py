@@ -196,7 +196,7 @@ def test_neighbours_within_brute_force(ndim, periodic):
     for symmetric in (True, False):
         ref = _brute_within(pw, ndim, box, periodic, h, symmetric)
         off, ind = neighbours_within(tree, h, symmetric=symmetric)
-        assert off.dtype == np.int64 and ind.dtype == np.int64 and off.shape == (n + 1,)
+        assert off.dtype == np.int64 and ind.dtype == np.int32 and off.shape == (n + 1,)  # int32 below 2^31
         for t in range(n):
             np.testing.assert_array_equal(ind[off[t] : off[t + 1]], np.flatnonzero(ref[t]))
         off2, ind2 = neighbours_within(tree, h, targets=targets, symmetric=symmetric)
@@ -241,7 +241,7 @@ def test_thread_count_invariance(monkeypatch, force_parallel):
 
 
 def _check_lists(off, ind, ref, targets):
-    assert off.dtype == np.int64 and ind.dtype == np.int64
+    assert off.dtype == np.int64 and ind.dtype == np.int32
     assert off.shape == (len(targets) + 1,) and off[0] == 0 and off[-1] == ind.shape[0]
     for q, t in enumerate(targets):
         np.testing.assert_array_equal(ind[off[q] : off[q + 1]], np.flatnonzero(ref[t]))

@@ -24,6 +24,11 @@ CASES = {
     "sph_block_steps": (EXAMPLES / "riemann" / "problem3.yml",
                         ["InitialConditions:particles_left=160", "TimeIntegration:time_end=0.004",
                          "Output:times=[0.002]"], 57),
+    # 3D SPH point explosion on block steps: the neighbour tree is refitted between rebuilds, so the restart
+    # must rebuild it in both runs (Simulation.write_restart -> hydro.invalidate_tree)
+    "sph_block_steps_3d": (EXAMPLES / "sedov" / "sedov.yml",
+                           ["InitialConditions:particles_per_side=12", "TimeIntegration:time_end=0.02",
+                            "Output:times=[0.01]"], 17),
     # N-body Plummer sphere on block steps
     "gravity_block_steps": (EXAMPLES / "plummer" / "plummer.yml",
                             ["InitialConditions:particles=600", "TimeIntegration:time_end=0.6",

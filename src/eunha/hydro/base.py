@@ -69,6 +69,11 @@ class HydroScheme:
         "force")."""
         raise NotImplementedError
 
+    def invalidate_tree(self) -> None:
+        """Build the neighbour tree afresh at the next :meth:`update` (after a restart file is written, so that a
+        run resumed from it, which starts with a fresh tree, continues bit for bit; after particles are removed or
+        converted).  Schemes without a persistent tree ignore it."""
+
     def densities(self, gas: ParticleSet, pos: np.ndarray, vel: np.ndarray, frame: Frame) -> dict[str, np.ndarray]:
         """Smoothing lengths and densities of every gas particle at positions ``pos`` (for snapshots between
         sync points): ``{"h": ..., "rho": ...}``, comoving."""

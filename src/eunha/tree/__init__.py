@@ -24,7 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._build import build_tree_arrays
+from ._build import _as_box, build_tree_arrays, gather_rows, refit_bounds, wrap_positions
 from ._common import min_image
 from ._knn import knn_points_search, knn_search
 from ._range import NW_CHUNK_TARGETS, neighbour_lists, node_hmax
@@ -36,6 +36,7 @@ __all__ = [
     "knn_points",
     "min_image",
     "neighbours_within",
+    "refit_tree",
     "tree_node_hmax",
 ]
 
@@ -149,6 +150,32 @@ def build_tree(
     return Tree(**build_tree_arrays(pos, ndim, box, periodic, leaf_size))
 
 
+def refit_tree(tree: Tree, pos: np.ndarray, box=None) -> Tree:
+    """The tree of the same particles at new positions, without rebuilding it: the particle order, the nodes and
+    their nesting are kept, ``pos`` (original order, as given to :func:`build_tree`) is wrapped and gathered into
+    tree order and every node's bounding box ``node_bmin``/``node_bmax`` is recomputed (O(N), no sort).
+
+    The neighbour searches (:func:`knn`, :func:`neighbours_within`) prune with the bounding boxes only, so their
+    results on a refitted tree are exact; they cost more the farther particles have moved from the cells they
+    were sorted into (a particle that crosses a periodic boundary stretches its leaf's box across the box, which
+    is still correct: such a leaf is simply opened more often).  ``node_center``/``node_half`` still describe the
+    cells of the build (gravity's opening criteria need them and always get a fresh tree).  Not for 1D trees,
+    whose kNN relies on ``pos[:, 0]`` being sorted.  ``box``: the periodic lengths now (cosmological runs search
+    in the physical frame, whose box grows with a); default the tree's.
+    """
+    if tree.ndim == 1:
+        raise ValueError("1D trees are rebuilt, not refitted (the 1D kNN needs sorted positions)")
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    if pos.shape != tree.pos.shape:
+        raise ValueError(f"refit_tree: {pos.shape[0]} positions for a tree of {tree.pos.shape[0]} particles")
+    boxk = tree.box if box is None else _as_box(box, tree.ndim)
+    if tree.periodic:
+        pos = wrap_positions(pos, boxk, tree.ndim)
+    pos_s = gather_rows(pos, tree.order)
+    bmin, bmax = refit_bounds(pos_s, tree.node_first_child, tree.node_start, tree.node_count, tree.node_parent)
+    return tree._replace(pos=pos_s, box=boxk, node_bmin=bmin, node_bmax=bmax)
+
+
 # Below this many (targets x k) the kNN runs serially (a parallel launch costs more than it saves on
 # small calls, and stalls on a loaded machine); results do not depend on it.
 _KNN_PARALLEL_MIN = 1 << 16
@@ -198,7 +225,7 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
         Ascending (minimum-image if periodic) distances; ``dist[:, 0] == 0``.  The SPH smoothing
         length is ``h_i = dist[i, k - 1]``: the distance to the k-th nearest particle counting i itself,
         i.e. the kernel's radius of compact support (GADGET convention, ``W = 0`` for ``r >= h``).
-    idx : (n, k) int64
+    idx : (n, k) int32 (int64 if N >= 2^31)
         Original indices; ``idx[:, 0]`` is the target itself (even with exact duplicates).  Among
         particles at exactly the same distance as the k-th one, which are returned is unspecified.
 
@@ -279,7 +306,7 @@ def neighbours_within(
     Returns
     -------
     offsets : (n + 1,) int64
-    indices : (offsets[-1],) int64
+    indices : (offsets[-1],) int32 (int64 if N >= 2^31)
         Neighbours of the t-th target are ``indices[offsets[t]:offsets[t + 1]]``: original indices,
         sorted ascending, always including the target itself.  Distances are minimum-image if
         periodic.  The pair test is exactly ``r_ij < max(h_i, h_j)`` (resp. ``r_ij < h_i``) for

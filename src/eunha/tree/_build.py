@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import logging
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -323,6 +324,40 @@ def build_nodes(keys, pos, ndim, origin, root_half, max_level, leaf_size):
         bmax,
         particle_leaf,
     )
+
+
+@njit(cache=True)
+def refit_bounds(pos_s, first_child, start, count, parent):
+    """Tight bounding boxes (bmin, bmax) of every node for positions ``pos_s`` in tree order, bottom-up (the
+    last loop of :func:`build_nodes`, for particles that have moved since the tree was built)."""
+    m = first_child.shape[0]
+    bmin = np.full((m, 3), np.inf)
+    bmax = np.full((m, 3), -np.inf)
+    for node in range(m - 1, -1, -1):
+        if first_child[node] < 0:
+            for j in range(start[node], start[node] + count[node]):
+                for a in range(3):
+                    x = pos_s[j, a]
+                    bmin[node, a] = min(bmin[node, a], x)
+                    bmax[node, a] = max(bmax[node, a], x)
+        p = parent[node]
+        if p >= 0:
+            for a in range(3):
+                bmin[p, a] = min(bmin[p, a], bmin[node, a])
+                bmax[p, a] = max(bmax[p, a], bmax[node, a])
+    return bmin, bmax
+
+
+@njit(cache=True, parallel=True)
+def gather_rows(pos, order):
+    """pos[order] (tree order) in one parallel pass."""
+    out = np.empty((order.shape[0], 3))
+    for k in numba.prange(order.shape[0]):
+        j = order[k]
+        out[k, 0] = pos[j, 0]
+        out[k, 1] = pos[j, 1]
+        out[k, 2] = pos[j, 2]
+    return out
 
 
 @njit(cache=True)

@@ -38,7 +38,6 @@ __all__ = [
     "knn_points_search",
     "knn_search",
     "line_is_sorted",
-    "scatter_rows",
 ]
 
 # Targets per parallel chunk (the per-chunk scratch arrays are allocated once per chunk).
@@ -600,18 +599,6 @@ def knn_groups_serial(job, out_d, out_i, out_row):
         _knn_chunk(ch, job, out_d, out_i, out_row)
 
 
-@njit(cache=True, parallel=True)
-def scatter_rows(src_d, src_i, rows, out_d, out_i):
-    """out_d[rows[t]] = src_d[t] (and the same for the indices), in parallel."""
-    n = src_d.shape[0]
-    kk = src_d.shape[1]
-    for t in prange(n):
-        r = rows[t]
-        for a in range(kk):
-            out_d[r, a] = src_d[t, a]
-            out_i[r, a] = src_i[t, a]
-
-
 @njit(cache=True, inline="always")
 def _box_gap2(node, x, y, z, bc, be, Lw):
     """Squared distance from a point to the bounding box (centre bc, half extent be) of a node."""
@@ -800,7 +787,8 @@ def knn_search(tree, k: int, targets, parallel_min: int) -> tuple[np.ndarray, np
     tgt, rows = tree_targets(tree, targets)
     nt = tgt.shape[0]
     dist = np.empty((nt, k))
-    idx = np.empty((nt, k), dtype=np.int64)
+    # indices as int32 while they fit (half the memory of the (targets, k) table)
+    idx = np.empty((nt, k), dtype=np.int32 if n < 2**31 else np.int64)
     if nt == 0:
         return dist, idx
     if k == 1:
@@ -849,11 +837,9 @@ def knn_search(tree, k: int, targets, parallel_min: int) -> tuple[np.ndarray, np
     if nt * k < parallel_min or numba.get_num_threads() == 1:
         knn_groups_serial(job, dist, idx, rows)
         return dist, idx
-    # results are written in tree order (sequential, cache friendly) and then scattered to rows
-    buf_d = np.empty((nt, k))
-    buf_i = np.empty((nt, k), dtype=np.int64)
-    knn_groups_kernel(job, buf_d, buf_i, np.arange(nt, dtype=np.int64))
-    scatter_rows(buf_d, buf_i, rows, dist, idx)
+    # each target's row is written in place (rows are contiguous, so the writes stay local; a staging copy in tree
+    # order would double the peak memory of a full-sync density step)
+    knn_groups_kernel(job, dist, idx, rows)
     return dist, idx
 
 

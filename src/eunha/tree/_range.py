@@ -600,7 +600,7 @@ def csr_assemble_parallel(rows, tbeg, tcnt, buf, buf2):
     """CSR (offsets, indices) with row ``rows[t]`` = ``B[tbeg[t]:tbeg[t]+tcnt[t]]``, where B is the
     concatenation of ``buf`` and ``buf2`` (the latter holds the chunks that were repeated)."""
     offsets = _csr_offsets(rows, tcnt)
-    indices = np.empty(offsets[-1], dtype=np.int64)
+    indices = np.empty(offsets[-1], dtype=buf.dtype)  # int32 while N < 2^31
     for t in prange(rows.shape[0]):
         _csr_copy_row(t, rows, offsets, tbeg, tcnt, buf, buf2, indices)
     return offsets, indices
@@ -610,7 +610,7 @@ def csr_assemble_parallel(rows, tbeg, tcnt, buf, buf2):
 def csr_assemble_serial(rows, tbeg, tcnt, buf, buf2):
     """Serial twin of :func:`csr_assemble_parallel`."""
     offsets = _csr_offsets(rows, tcnt)
-    indices = np.empty(offsets[-1], dtype=np.int64)
+    indices = np.empty(offsets[-1], dtype=buf.dtype)  # int32 while N < 2^31
     for t in range(rows.shape[0]):
         _csr_copy_row(t, rows, offsets, tbeg, tcnt, buf, buf2, indices)
     return offsets, indices
@@ -646,7 +646,7 @@ def neighbour_lists(
     tgt, rows = tree_targets(tree, targets)
     nt = tgt.shape[0]
     if nt == 0:
-        return np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.int64)
+        return np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.int32 if n < 2**31 else np.int64)
     symmetric = bool(symmetric)
     h_tree = np.ascontiguousarray(h[tree.order])
     if symmetric:

@@ -51,7 +51,7 @@ from ...config.schema import HydroSection
 from ...io.snapshot import SnapshotDataset
 from ...parallel import threads_for
 from ...particles import FieldSpec
-from ...tree import build_tree, knn, neighbours_within
+from ...tree import build_tree, knn, neighbours_within, refit_tree
 from ..base import Frame, HydroScheme
 from .density import sph_density
 from .hdot import TIE_TOLERANCE, tied_shell_rates
@@ -61,6 +61,10 @@ __all__ = ["EntropySPH"]
 
 _INVT = (0.0, 0.0, -1.0, 0.0)
 _NONE = (0.0, 0.0, 0.0, 0.0)
+
+#: particle updates, as a fraction of the gas particles, after which the neighbour tree is built afresh instead of
+#: refitted (:meth:`EntropySPH.build`); measured in benchmarks/README.md
+TREE_REBUILD_FRACTION = 1.0
 
 
 class EntropySPH(HydroScheme):
@@ -100,6 +104,7 @@ class EntropySPH(HydroScheme):
         self.leaf_size = leaf_size
         self.gamma = float(params.gamma)
         self._tree = None
+        self._updates_since_build = 0
         self.scale = 1.0
         self.hubble_flow = 0.0
         self.last_neighbours = None
@@ -125,11 +130,31 @@ class EntropySPH(HydroScheme):
         self.set_frame(a, frame.hubble)
         return pos * a, vel / a, a
 
-    def build(self, pos: np.ndarray) -> None:
-        """Build the tree over the (drifted) gas positions."""
+    def build(self, pos: np.ndarray, n_active: int | None = None) -> None:
+        """The neighbour tree over the (drifted) gas positions: built afresh, or the last one refitted.
+
+        A full build sorts the particles along the Morton curve (O(N log N)); a refit keeps the order and the
+        nodes and recomputes their bounding boxes at the new positions (:func:`eunha.tree.refit_tree`, O(N)):
+        the searches stay exact and get slower as particles move away from the cells they were sorted into.
+        GADGET-2's rule decides (its TreeDomainUpdateFrequency): a new tree once the particle updates since the
+        last build reach :data:`TREE_REBUILD_FRACTION` of the gas (``n_active`` per call; None: always build), and
+        whenever the number of particles changed, in 1D (the line search needs sorted positions) or after
+        :meth:`invalidate_tree`.  Results do not depend on the choice except in the order of equal-distance
+        neighbours and of the sums over them (rounding)."""
+        t = self._tree
+        fresh = (n_active is None or t is None or self.ndim == 1 or t.pos.shape[0] != len(pos)
+                 or self._updates_since_build + n_active > TREE_REBUILD_FRACTION * len(pos))
         with threads_for(len(pos)):
-            self._tree = build_tree(pos, ndim=self.ndim, box=self.frame_box, periodic=self.periodic,
-                                    leaf_size=self.leaf_size)
+            if fresh:
+                self._tree = build_tree(pos, ndim=self.ndim, box=self.frame_box, periodic=self.periodic,
+                                        leaf_size=self.leaf_size)
+                self._updates_since_build = 0
+            else:
+                self._tree = refit_tree(t, pos, box=self.frame_box if self.periodic else None)
+        self._updates_since_build += 0 if n_active is None else n_active
+
+    def invalidate_tree(self) -> None:
+        self._tree = None
 
     def density(self, pos, vel, mass, targets, out: dict[str, np.ndarray]) -> None:
         """Smoothing lengths, densities, grad-h factors and velocity derivatives of ``targets`` (kernel frame).
@@ -248,7 +273,7 @@ class EntropySPH(HydroScheme):
         entropy_pred = predicted["entropy"]
         t0 = _time.perf_counter()
         fpos, fvel, a = self._to_frame(gas.pos, vel, frame)
-        self.build(fpos)
+        self.build(fpos, active.size)
         t1 = _time.perf_counter()
         self.density(fpos, fvel, gas.mass, active, gas.data)
         if a != 1.0:
