@@ -95,6 +95,12 @@ class Tree(NamedTuple):
         Tight axis-aligned bounding box of the node's particles (used to prune the walks).
     particle_leaf : (N,) int64
         Leaf holding the particle at tree position k.
+    inverse : (N,) int64
+        Tree position of every particle (the inverse permutation of ``order``).
+    node_box_center, node_box_half : (M, 3) float64
+        Centre and half extent of the bounding boxes (what the walks prune with).  The last three fields are
+        derived, set by :func:`build_tree` and :func:`refit_tree` (None in a Tree made by hand: then the
+        searches compute them per call).
     """
 
     ndim: int
@@ -114,6 +120,9 @@ class Tree(NamedTuple):
     node_bmin: np.ndarray
     node_bmax: np.ndarray
     particle_leaf: np.ndarray
+    inverse: np.ndarray | None = None
+    node_box_center: np.ndarray | None = None
+    node_box_half: np.ndarray | None = None
 
 
 def build_tree(
@@ -147,10 +156,15 @@ def build_tree(
     -------
     Tree
     """
-    return Tree(**build_tree_arrays(pos, ndim, box, periodic, leaf_size))
+    arrays = build_tree_arrays(pos, ndim, box, periodic, leaf_size)
+    order = arrays["order"]
+    inverse = np.empty_like(order)
+    inverse[order] = np.arange(order.shape[0], dtype=np.int64)
+    bmin, bmax = arrays["node_bmin"], arrays["node_bmax"]
+    return Tree(**arrays, inverse=inverse, node_box_center=0.5 * (bmin + bmax), node_box_half=0.5 * (bmax - bmin))
 
 
-def refit_tree(tree: Tree, pos: np.ndarray, box=None) -> Tree:
+def refit_tree(tree: Tree, pos: np.ndarray, box=None, wrapped: bool = False) -> Tree:
     """The tree of the same particles at new positions, without rebuilding it: the particle order, the nodes and
     their nesting are kept, ``pos`` (original order, as given to :func:`build_tree`) is wrapped and gathered into
     tree order and every node's bounding box ``node_bmin``/``node_bmax`` is recomputed (O(N), no sort).
@@ -161,7 +175,8 @@ def refit_tree(tree: Tree, pos: np.ndarray, box=None) -> Tree:
     is still correct: such a leaf is simply opened more often).  ``node_center``/``node_half`` still describe the
     cells of the build (gravity's opening criteria need them and always get a fresh tree).  Not for 1D trees,
     whose kNN relies on ``pos[:, 0]`` being sorted.  ``box``: the periodic lengths now (cosmological runs search
-    in the physical frame, whose box grows with a); default the tree's.
+    in the physical frame, whose box grows with a); default the tree's.  ``wrapped``: the caller guarantees
+    ``0 <= pos < box`` on the periodic axes (the integrator's drift wraps), which saves a copy.
     """
     if tree.ndim == 1:
         raise ValueError("1D trees are rebuilt, not refitted (the 1D kNN needs sorted positions)")
@@ -169,11 +184,12 @@ def refit_tree(tree: Tree, pos: np.ndarray, box=None) -> Tree:
     if pos.shape != tree.pos.shape:
         raise ValueError(f"refit_tree: {pos.shape[0]} positions for a tree of {tree.pos.shape[0]} particles")
     boxk = tree.box if box is None else _as_box(box, tree.ndim)
-    if tree.periodic:
+    if tree.periodic and not wrapped:
         pos = wrap_positions(pos, boxk, tree.ndim)
     pos_s = gather_rows(pos, tree.order)
     bmin, bmax = refit_bounds(pos_s, tree.node_first_child, tree.node_start, tree.node_count, tree.node_parent)
-    return tree._replace(pos=pos_s, box=boxk, node_bmin=bmin, node_bmax=bmax)
+    return tree._replace(pos=pos_s, box=boxk, node_bmin=bmin, node_bmax=bmax, node_box_center=0.5 * (bmin + bmax),
+                         node_box_half=0.5 * (bmax - bmin))
 
 
 # Below this many (targets x k) the kNN runs serially (a parallel launch costs more than it saves on

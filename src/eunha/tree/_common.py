@@ -154,7 +154,9 @@ def abs_slack(tree, extra_scale: float = 0.0) -> float:
 
 
 def node_boxes(tree):
-    """Centre and half extent of the nodes' bounding boxes."""
+    """Centre and half extent of the nodes' bounding boxes (cached in trees from build_tree / refit_tree)."""
+    if getattr(tree, "node_box_center", None) is not None:
+        return tree.node_box_center, tree.node_box_half
     bc = 0.5 * (tree.node_bmin + tree.node_bmax)
     be = 0.5 * (tree.node_bmax - tree.node_bmin)
     return bc, be
@@ -169,7 +171,10 @@ def axis_periods(tree) -> np.ndarray:
 
 
 def inverse_order(tree) -> np.ndarray:
-    """Tree position of every particle (original index -> position in ``tree.order``)."""
+    """Tree position of every particle (original index -> position in ``tree.order``; cached in trees from
+    build_tree / refit_tree)."""
+    if getattr(tree, "inverse", None) is not None:
+        return tree.inverse
     inv = np.empty_like(tree.order)
     inv[tree.order] = np.arange(tree.order.shape[0], dtype=np.int64)
     return inv

@@ -52,7 +52,7 @@ F_GRADH_MAX = 10.0
 
 @njit(cache=True, parallel=True)
 def density_loop(
-    pos, vel, mass, h, targets, ngb_idx, ndim, box, periodic, kid, f_min, f_max,
+    pos, vel, mass, h, targets, ngb_idx, ncol, ndim, box, periodic, kid, f_min, f_max,
     rho, drho_dh, f_gradh, div_v, curl_v,
 ):
     """Numba density loop (see the module docstring for the estimators).
@@ -65,8 +65,10 @@ def density_loop(
         Masses and smoothing lengths (support radii).
     targets : ndarray (n,) int64
         Original indices of the particles to update.
-    ngb_idx : ndarray (n, k) int64
+    ngb_idx : ndarray (n, >= ncol) int32 or int64
         Neighbour indices of ``targets[t]`` (self included); entries < 0 are skipped.
+    ncol : int
+        Number of leading columns of ``ngb_idx`` that are the neighbours.
     ndim : int
         Number of dimensions (1, 2, 3).
     box : ndarray (3,) float64
@@ -81,7 +83,7 @@ def density_loop(
         Outputs, overwritten.
     """
     n = targets.shape[0]
-    k = ngb_idx.shape[1]
+    k = ncol
     norm = kernel_norm(ndim, kid)
     for t in prange(n):
         i = targets[t]
@@ -168,6 +170,7 @@ def sph_density(
     kernel: str | int = "cubic_spline",
     f_min: float = F_GRADH_MIN,
     f_max: float = F_GRADH_MAX,
+    n_cols: int | None = None,
 ) -> dict[str, np.ndarray]:
     """SPH density, grad-h factor, velocity divergence and curl for a set of target particles.
 
@@ -184,9 +187,12 @@ def sph_density(
         Masses and smoothing lengths (support radii) of all gas particles.
     targets : ndarray (n,) int64
         Original indices of the particles to update (any subset, e.g. the active ones).
-    ngb_idx : ndarray (n, k) int64
+    ngb_idx : ndarray (n, k) int32 or int64
         For each target, the original indices of its ``k`` nearest neighbours, self included,
         ``h[targets[t]]`` being the distance to the k-th.  Entries < 0 are ignored (padding).
+    n_cols : int, optional
+        Use only the first ``n_cols`` columns of ``ngb_idx`` (default all; a kNN table with one
+        column more than the neighbours is passed without a copy).
     ndim : int
         1, 2 or 3.
     box : ndarray (3,) float64 or None
@@ -205,11 +211,14 @@ def sph_density(
         targets, in target order (the caller scatters them).
     """
     pos, vel, mass, h, box3, targets = _prepare_common(pos, vel, mass, h, box, periodic, targets)
-    ngb_idx = np.ascontiguousarray(ngb_idx, dtype=np.int64)
+    ngb_idx = _index_array(ngb_idx)
     if ngb_idx.ndim != 2 or ngb_idx.shape[0] != targets.shape[0]:
         raise ValueError(
             f"ngb_idx must be (n_targets, k); got {ngb_idx.shape} for {targets.shape[0]} targets"
         )
+    ncol = ngb_idx.shape[1] if n_cols is None else int(n_cols)
+    if not 0 < ncol <= ngb_idx.shape[1]:
+        raise ValueError(f"n_cols = {n_cols} outside 1..{ngb_idx.shape[1]}")
     if ndim not in (1, 2, 3):
         raise ValueError(f"ndim must be 1, 2 or 3, got {ndim}")
     if not 0.0 < f_min <= 1.0 <= f_max:
@@ -217,11 +226,19 @@ def sph_density(
     n = targets.shape[0]
     out = {name: np.empty(n) for name in ("rho", "drho_dh", "f_gradh", "div_v", "curl_v")}
     density_loop(
-        pos, vel, mass, h, targets, ngb_idx, int(ndim), box3, bool(periodic), kernel_id(kernel),
+        pos, vel, mass, h, targets, ngb_idx, ncol, int(ndim), box3, bool(periodic), kernel_id(kernel),
         float(f_min), float(f_max),
         out["rho"], out["drho_dh"], out["f_gradh"], out["div_v"], out["curl_v"],
     )
     return out
+
+
+def _index_array(idx) -> np.ndarray:
+    """Neighbour indices as a C-contiguous int32 or int64 array (the tree's int32 tables pass without a copy)."""
+    idx = np.asarray(idx)
+    if idx.dtype not in (np.int32, np.int64):
+        idx = idx.astype(np.int64)
+    return np.ascontiguousarray(idx)
 
 
 def _prepare_common(pos, vel, mass, h, box, periodic, targets):

@@ -44,11 +44,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from eunha.hydro.entropy_sph.density import _prepare_common
+from eunha.hydro.entropy_sph.density import _index_array, _prepare_common
 from eunha.hydro.kernels import kernel_id, kernel_norm, kernel_shape_dq, min_image
 
 __all__ = [
-    "sph_forces", "balsara_switch", "pressure", "sound_speed", "force_loop", "particle_state",
+    "sph_forces", "balsara_switch", "pressure", "sound_speed", "force_loop", "particle_state", "listed_particles",
 ]
 
 #: Default small-number term of the Balsara switch, in units of c/h (GADGET-2's choice).
@@ -95,15 +95,17 @@ def balsara_switch(
 
 
 @njit(cache=True, parallel=True)
-def particle_state(rho, entropy, f_gradh, h, gamma, ndim, kid, fp, cs, hinv, gnorm):
-    """Per-particle quantities for the force loop (all N particles).
+def particle_state(rho, entropy, f_gradh, h, gamma, ndim, kid, fp, cs, hinv, gnorm, which):
+    """Per-particle quantities for the force loop, for the particles ``which`` (the ones the loop reads: the
+    targets' neighbours, :func:`listed_particles`); the other entries are left as they are.
 
-    Outputs (overwritten): ``fp = f A rho^(gamma-2)`` (= f P / rho^2), ``cs`` sound speed,
-    ``hinv = 1/h``, ``gnorm = sigma_d / h^(d+1)`` (so ``dW/dr = gnorm F'(r/h)``).  Particles with
-    ``rho <= 0`` get ``fp = cs = 0``.
+    Outputs: ``fp = f A rho^(gamma-2)`` (= f P / rho^2), ``cs`` sound speed, ``hinv = 1/h``,
+    ``gnorm = sigma_d / h^(d+1)`` (so ``dW/dr = gnorm F'(r/h)``).  Particles with ``rho <= 0`` get
+    ``fp = cs = 0``.
     """
     norm = kernel_norm(ndim, kid)
-    for i in prange(rho.shape[0]):
+    for q in prange(which.shape[0]):
+        i = which[q]
         r = rho[i]
         if r > 0.0:
             fp[i] = f_gradh[i] * entropy[i] * r ** (gamma - 2.0)
@@ -119,6 +121,24 @@ def particle_state(rho, entropy, f_gradh, h, gamma, ndim, kid, fp, cs, hinv, gno
         if ndim >= 3:
             g *= hi
         gnorm[i] = g
+
+
+@njit(cache=True)
+def _mark(nb_idx, lo, hi, flag):
+    for q in range(lo, hi):
+        flag[nb_idx[q]] = True
+
+
+def listed_particles(targets, offsets, nb_idx, npart) -> np.ndarray:
+    """Sorted indices of the particles a force loop over these lists reads (targets and their neighbours).
+
+    The per-particle state is computed for these only, so a step with few active particles costs in proportion
+    to them rather than to N (the state of the others would be computed and never read)."""
+    flag = np.zeros(npart, dtype=np.bool_)
+    flag[targets] = True
+    if offsets.shape[0] > 1:
+        _mark(nb_idx, int(offsets[0]), int(offsets[-1]), flag)
+    return np.flatnonzero(flag)
 
 
 @njit(cache=True, parallel=True)
@@ -319,7 +339,7 @@ def sph_forces(
         if arr.shape != (npart,):
             raise ValueError(f"{name} must be (N,) = ({npart},), got {arr.shape}")
     offsets = np.ascontiguousarray(offsets, dtype=np.int64)
-    nb_idx = np.ascontiguousarray(nb_idx, dtype=np.int64)
+    nb_idx = _index_array(nb_idx)
     n = targets.shape[0]
     if offsets.shape != (n + 1,):
         raise ValueError(f"offsets must be (n_targets + 1,) = ({n + 1},), got {offsets.shape}")
@@ -333,7 +353,8 @@ def sph_forces(
     cs = np.empty(npart)
     hinv = np.empty(npart)
     gnorm = np.empty(npart)
-    particle_state(rho, entropy, f_gradh, h, float(gamma), int(ndim), kid, fp, cs, hinv, gnorm)
+    which = listed_particles(targets, offsets, nb_idx, npart)
+    particle_state(rho, entropy, f_gradh, h, float(gamma), int(ndim), kid, fp, cs, hinv, gnorm, which)
 
     acc_p = np.empty((n, 3))
     acc_v = np.empty((n, 3))

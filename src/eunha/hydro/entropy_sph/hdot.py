@@ -18,15 +18,37 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from eunha.hydro.kernels import min_image
 
-__all__ = ["TIE_TOLERANCE", "tied_shell_rates"]
+__all__ = ["TIE_TOLERANCE", "nth_neighbour_rates", "tied_shell_rates"]
 
 #: distances within this fraction of h of the N-th distance count as tied (lattice shells are equal to
 #: round-off, ~1e-16 relative; a real separation on a perturbed lattice is >> 1e-10 h)
 TIE_TOLERANCE = 1e-10
+
+
+@njit(cache=True, parallel=True)
+def nth_neighbour_rates(pos, vel, targets, n_th, box, periodic):
+    """``rhat . (v_i - v_n)`` of every target i and its N-th neighbour n = ``n_th[t]`` (0 where r = 0), with
+    the minimum image on the axes with ``box > 0`` when ``periodic`` -- dh_i/dt where the N-th neighbour is
+    unique."""
+    out = np.empty(targets.shape[0])
+    for t in prange(targets.shape[0]):
+        i = targets[t]
+        j = n_th[t]
+        r2 = 0.0
+        w = 0.0
+        for a in range(3):
+            d = pos[i, a] - pos[j, a]
+            if periodic and box[a] > 0.0:
+                d -= box[a] * np.rint(d / box[a])
+            r2 += d * d
+            w += d * (vel[i, a] - vel[j, a])
+        r = math.sqrt(r2)
+        out[t] = w / r if r > 0.0 else 0.0
+    return out
 
 
 @njit(cache=True)

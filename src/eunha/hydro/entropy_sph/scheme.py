@@ -54,7 +54,7 @@ from ...particles import FieldSpec
 from ...tree import build_tree, knn, neighbours_within, refit_tree
 from ..base import Frame, HydroScheme
 from .density import sph_density
-from .hdot import TIE_TOLERANCE, tied_shell_rates
+from .hdot import TIE_TOLERANCE, nth_neighbour_rates, tied_shell_rates
 from .forces import balsara_switch, sph_forces
 
 __all__ = ["EntropySPH"]
@@ -150,7 +150,9 @@ class EntropySPH(HydroScheme):
                                         leaf_size=self.leaf_size)
                 self._updates_since_build = 0
             else:
-                self._tree = refit_tree(t, pos, box=self.frame_box if self.periodic else None)
+                # Newtonian frame: the drift has wrapped the positions (a x may round onto the box edge)
+                self._tree = refit_tree(t, pos, box=self.frame_box if self.periodic else None,
+                                        wrapped=self.scale == 1.0)
         self._updates_since_build += 0 if n_active is None else n_active
 
     def invalidate_tree(self) -> None:
@@ -173,8 +175,8 @@ class EntropySPH(HydroScheme):
             h_t = dist[:, k - 1].copy()
             h = out["h"]
             h[targets] = h_t
-            res = sph_density(pos, vel, mass, h, targets, idx[:, :k], ndim=self.ndim, box=self.frame_box,
-                              periodic=self.periodic, kernel=self.params.kernel)
+            res = sph_density(pos, vel, mass, h, targets, idx, ndim=self.ndim, box=self.frame_box,
+                              periodic=self.periodic, kernel=self.params.kernel, n_cols=k)
         if correct:
             hdot_knn = self._hdot(pos, vel, targets, dist, idx, h, k)
             hdot_assumed = h_t / self.ndim * res["div_v"]
@@ -190,15 +192,11 @@ class EntropySPH(HydroScheme):
     def _hdot(self, pos, vel, targets, dist, idx, h, k) -> np.ndarray:
         """dh/dt of the nearest-neighbour h of ``targets``: the radial rate of the N-th neighbour, or of the right
         member of the tied set where several particles share the N-th distance (:mod:`.hdot`)."""
-        n_th = idx[:, k - 1]
-        d = pos[targets] - pos[n_th]
-        if self.periodic:
-            with np.errstate(invalid="ignore", divide="ignore"):
-                box = self.frame_box
-                d -= np.where(box > 0, box * np.round(d / box), 0.0)
-        r = np.sqrt(np.sum(d * d, axis=1))
-        safe = np.where(r > 0, r, 1.0)
-        hdot = np.where(r > 0, np.sum(d * (vel[targets] - vel[n_th]), axis=1) / safe, 0.0)
+        n_th = np.ascontiguousarray(idx[:, k - 1])
+        box = np.asarray(self.frame_box, dtype=np.float64) if self.periodic else np.zeros(3)
+        with threads_for(len(targets)):
+            hdot = nth_neighbour_rates(pos, vel, np.ascontiguousarray(targets, dtype=np.int64), n_th, box,
+                                       bool(self.periodic))
         h_t = dist[:, k - 1]
         tol = TIE_TOLERANCE * h_t
         tied = np.zeros(len(targets), dtype=bool)

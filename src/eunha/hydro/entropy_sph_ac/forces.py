@@ -37,8 +37,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from eunha.hydro.entropy_sph.density import _prepare_common
-from eunha.hydro.entropy_sph.forces import force_loop, particle_state
+from eunha.hydro.entropy_sph.density import _index_array, _prepare_common
+from eunha.hydro.entropy_sph.forces import force_loop, listed_particles, particle_state
 from eunha.hydro.kernels import kernel_id
 
 __all__ = ["sph_forces_ac"]
@@ -88,7 +88,7 @@ def sph_forces_ac(
         if arr.shape != (npart,):
             raise ValueError(f"{name} must be (N,) = ({npart},), got {arr.shape}")
     offsets = np.ascontiguousarray(offsets, dtype=np.int64)
-    nb_idx = np.ascontiguousarray(nb_idx, dtype=np.int64)
+    nb_idx = _index_array(nb_idx)
     n = targets.shape[0]
     if offsets.shape != (n + 1,):
         raise ValueError(f"offsets must be (n_targets + 1,) = ({n + 1},), got {offsets.shape}")
@@ -103,10 +103,15 @@ def sph_forces_ac(
     cs = np.empty(npart)
     hinv = np.empty(npart)
     gnorm = np.empty(npart)
-    particle_state(rho, entropy, f_gradh, h, g, int(ndim), kid, fp, cs, hinv, gnorm)
-    rpow = np.where(rho > 0.0, rho, 0.0) ** (g - 1.0)
-    uint = entropy * rpow / (g - 1.0)
-    press = entropy * rpow * rho
+    which = listed_particles(targets, offsets, nb_idx, npart)
+    particle_state(rho, entropy, f_gradh, h, g, int(ndim), kid, fp, cs, hinv, gnorm, which)
+    # u and P of the listed particles only (the loop reads no other)
+    uint = np.empty(npart)
+    press = np.empty(npart)
+    r_w = rho[which]
+    rpow = np.where(r_w > 0.0, r_w, 0.0) ** (g - 1.0)
+    uint[which] = entropy[which] * rpow / (g - 1.0)
+    press[which] = entropy[which] * rpow * r_w
 
     acc_p = np.empty((n, 3))
     acc_v = np.empty((n, 3))
