@@ -351,3 +351,47 @@ def test_knn_line(periodic, n, k):
     d2, i2 = knn(tree, k, targets)
     np.testing.assert_array_equal(d2, dist[targets])
     np.testing.assert_array_equal(i2, idx[targets])
+
+
+@pytest.mark.parametrize("ndim", [1, 2, 3])
+def test_knn_dist_cols_are_the_last_columns(ndim):
+    """knn(..., dist_cols=c) returns exactly the last c distance columns and the same indices."""
+    rng = np.random.default_rng(SEED + 7)
+    n = 3000
+    pos = _particles("uniform", n, ndim, rng, 1.0)
+    tree = build_tree(pos, ndim=ndim, box=1.0, periodic=True)
+    k = {1: 5, 2: 17, 3: 33}[ndim]
+    targets = rng.choice(n, 700, replace=False)
+    d_full, i_full = knn(tree, k, targets)
+    d_last, i_last = knn(tree, k, targets, dist_cols=3)
+    assert d_last.shape == (700, 3)
+    np.testing.assert_array_equal(d_last, d_full[:, k - 3:])
+    np.testing.assert_array_equal(i_last, i_full)
+    with pytest.raises(ValueError, match="dist_cols"):
+        knn(tree, k, targets, dist_cols=k + 1)
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_refitted_tree_searches_are_exact(periodic):
+    """A tree refitted to moved particles (some across the periodic boundary) gives the kNN distances and the
+    neighbour sets of a tree built afresh at the new positions."""
+    rng = np.random.default_rng(SEED + 8)
+    n = 20000
+    pos = rng.random((n, 3))
+    box = 1.0 if periodic else None
+    tree = build_tree(pos, ndim=3, box=box, periodic=periodic)
+    moved = pos + 0.03 * rng.standard_normal(pos.shape)
+    if periodic:
+        moved %= 1.0
+    refit = eunha.tree.refit_tree(tree, moved)
+    fresh = build_tree(moved, ndim=3, box=box, periodic=periodic)
+    d_r, _ = knn(refit, 33)
+    d_f, _ = knn(fresh, 33)
+    np.testing.assert_array_equal(d_r, d_f)
+    h = d_f[:, 31].copy()
+    o_r, n_r = neighbours_within(refit, h, np.arange(n), symmetric=True)
+    o_f, n_f = neighbours_within(fresh, h, np.arange(n), symmetric=True)
+    np.testing.assert_array_equal(o_r, o_f)
+    np.testing.assert_array_equal(n_r, n_f)  # rows are sorted by index: identical lists
+    with pytest.raises(ValueError, match="positions for a tree"):
+        eunha.tree.refit_tree(tree, moved[:-1])

@@ -197,7 +197,7 @@ def refit_tree(tree: Tree, pos: np.ndarray, box=None, wrapped: bool = False) -> 
 _KNN_PARALLEL_MIN = 1 << 16
 
 
-def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
+def knn(tree: Tree, k: int, targets=None, dist_cols: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Exact k nearest neighbours of tree particles, counting the particle itself.
 
     The search is a direct, exact search on the tree (no trial smoothing length and no
@@ -234,10 +234,13 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
         Number of neighbours *including the particle itself*.
     targets : (n,) int array, optional
         Original indices of the query particles (default: all, in original order).
+    dist_cols : int, optional
+        Return only the last ``dist_cols`` columns of ``dist`` (the largest distances; SPH needs the k-th and
+        its two neighbours for h and ties), which saves ``8 (k - dist_cols)`` bytes per target.
 
     Returns
     -------
-    dist : (n, k) float64
+    dist : (n, k) float64 (or (n, dist_cols): columns k - dist_cols .. k - 1)
         Ascending (minimum-image if periodic) distances; ``dist[:, 0] == 0``.  The SPH smoothing
         length is ``h_i = dist[i, k - 1]``: the distance to the k-th nearest particle counting i itself,
         i.e. the kernel's radius of compact support (GADGET convention, ``W = 0`` for ``r >= h``).
@@ -250,7 +253,7 @@ def knn(tree: Tree, k: int, targets=None) -> tuple[np.ndarray, np.ndarray]:
     ValueError
         If ``k < 1`` or ``k > N``.
     """
-    return knn_search(tree, k, targets, _KNN_PARALLEL_MIN)
+    return knn_search(tree, k, targets, _KNN_PARALLEL_MIN, dist_cols)
 
 
 def knn_points(tree: Tree, points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:

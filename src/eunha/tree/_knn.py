@@ -261,10 +261,14 @@ def _select(p, x, y, z, k, m, hi, rok2, cx, cy, cz, cid, Lw, dd, sd, si, bk, ndi
 
 @njit(cache=True)
 def _write_row(row, p, k, sd, si, order, out_d, out_i):
-    out_d[row, 0] = 0.0
+    """Row ``row`` of the result; ``out_d`` may hold only the last ``out_d.shape[1]`` distance columns."""
+    off = k - out_d.shape[1]
+    if off == 0:
+        out_d[row, 0] = 0.0
     out_i[row, 0] = order[p]
     for a in range(1, k):
-        out_d[row, a] = np.sqrt(sd[a])
+        if a >= off:
+            out_d[row, a - off] = np.sqrt(sd[a])
         out_i[row, a] = order[si[a]]
 
 
@@ -778,15 +782,21 @@ def knn_line_kernel(tgt, out_row, k, x, L, order, out_d, out_i):
 # ------------------------------------------------------------------------------------------------
 # drivers (called by eunha.tree.knn / knn_points)
 # ------------------------------------------------------------------------------------------------
-def knn_search(tree, k: int, targets, parallel_min: int) -> tuple[np.ndarray, np.ndarray]:
+def knn_search(tree, k: int, targets, parallel_min: int, dist_cols: int | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`eunha.tree.knn` (see there); calls with fewer than ``parallel_min`` (targets x k) run serially."""
     n = tree.order.shape[0]
     k = int(k)
     if k < 1 or k > n:
         raise ValueError(f"k must be in [1, N={n}], got {k}")
+    if dist_cols is not None and not 1 <= dist_cols <= k:
+        raise ValueError(f"dist_cols must be in [1, k={k}], got {dist_cols}")
+    if dist_cols is not None and dist_cols < k and (k == 1 or (tree.ndim == 1 and line_is_sorted(tree.pos))):
+        d, i = knn_search(tree, k, targets, parallel_min)  # the line search writes every column
+        return np.ascontiguousarray(d[:, k - dist_cols:]), i
     tgt, rows = tree_targets(tree, targets)
     nt = tgt.shape[0]
-    dist = np.empty((nt, k))
+    dist = np.empty((nt, k if dist_cols is None else int(dist_cols)))
     # indices as int32 while they fit (half the memory of the (targets, k) table)
     idx = np.empty((nt, k), dtype=np.int32 if n < 2**31 else np.int64)
     if nt == 0:

@@ -171,14 +171,18 @@ class EntropySPH(HydroScheme):
         # the energy correction looks one neighbour further, to see a tie at the N-th distance
         kq = k + 1 if (correct and k < len(mass)) else k
         with threads_for(len(targets) * k):
-            dist, idx = knn(self._tree, kq, targets)
-            h_t = dist[:, k - 1].copy()
+            # distances of the (k-1)-th, k-th and (k+1)-th neighbours only: h and the tie test need no others;
+            # column c of ``last`` is the distance of neighbour number kq - ncol + c (0-based: kq - ncol + c)
+            ncol = min(kq, 3)
+            last, idx = knn(self._tree, kq, targets, dist_cols=ncol)
+            col = {j: last[:, j - (kq - ncol)] for j in range(kq - ncol, kq)}  # 0-based neighbour number -> column
+            h_t = col[k - 1].copy()
             h = out["h"]
             h[targets] = h_t
             res = sph_density(pos, vel, mass, h, targets, idx, ndim=self.ndim, box=self.frame_box,
                               periodic=self.periodic, kernel=self.params.kernel, n_cols=k)
         if correct:
-            hdot_knn = self._hdot(pos, vel, targets, dist, idx, h, k)
+            hdot_knn = self._hdot(pos, vel, targets, col, idx, h, k)
             hdot_assumed = h_t / self.ndim * res["div_v"]
             self._energy_terms = (np.asarray(targets, dtype=np.int64), res["drho_dh"], hdot_knn - hdot_assumed)
         rho = res["rho"]
@@ -189,21 +193,22 @@ class EntropySPH(HydroScheme):
         out["div_v"][targets] = res["div_v"]
         out["curl_v"][targets] = res["curl_v"]
 
-    def _hdot(self, pos, vel, targets, dist, idx, h, k) -> np.ndarray:
+    def _hdot(self, pos, vel, targets, col, idx, h, k) -> np.ndarray:
         """dh/dt of the nearest-neighbour h of ``targets``: the radial rate of the N-th neighbour, or of the right
-        member of the tied set where several particles share the N-th distance (:mod:`.hdot`)."""
+        member of the tied set where several particles share the N-th distance (:mod:`.hdot`).  ``col[j]``: the
+        distances of neighbour number j (0-based; j = k - 2, k - 1 and k where they exist)."""
         n_th = np.ascontiguousarray(idx[:, k - 1])
         box = np.asarray(self.frame_box, dtype=np.float64) if self.periodic else np.zeros(3)
         with threads_for(len(targets)):
             hdot = nth_neighbour_rates(pos, vel, np.ascontiguousarray(targets, dtype=np.int64), n_th, box,
                                        bool(self.periodic))
-        h_t = dist[:, k - 1]
+        h_t = col[k - 1]
         tol = TIE_TOLERANCE * h_t
         tied = np.zeros(len(targets), dtype=bool)
         if k >= 2:
-            tied |= h_t - dist[:, k - 2] <= tol
-        if dist.shape[1] > k:
-            tied |= dist[:, k] - h_t <= tol
+            tied |= h_t - col[k - 2] <= tol
+        if k in col:
+            tied |= col[k] - h_t <= tol
         if np.any(tied):
             tt = np.asarray(targets, dtype=np.int64)[tied]
             reach = h.copy()
