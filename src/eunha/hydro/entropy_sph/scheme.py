@@ -43,9 +43,11 @@ refused with an error naming the particle (it would silently miss the further im
 
 from __future__ import annotations
 
+import math
 import time as _time
 
 import numpy as np
+from numba import njit, prange
 
 from ...config.schema import HydroSection
 from ...io.snapshot import SnapshotDataset
@@ -61,6 +63,15 @@ __all__ = ["EntropySPH"]
 
 _INVT = (0.0, 0.0, -1.0, 0.0)
 _NONE = (0.0, 0.0, 0.0, 0.0)
+
+@njit(cache=True, parallel=True)
+def _predict_rho_h(rho, h, div_v, dt, ndim, rho_out, h_out):
+    """rho exp(-div v dt) and h exp(div v dt / ndim) of every particle (GADGET-2's prediction), one pass."""
+    for i in prange(rho.shape[0]):
+        e = div_v[i] * dt[i]
+        rho_out[i] = rho[i] * math.exp(-e)
+        h_out[i] = h[i] * math.exp(e / ndim)
+
 
 #: particle updates, as a fraction of the gas particles, after which the neighbour tree is built afresh instead of
 #: refitted (:meth:`EntropySPH.build`); measured in benchmarks/README.md
@@ -235,6 +246,7 @@ class EntropySPH(HydroScheme):
         else:
             balsara = np.ones_like(rho)
         state["balsara"][:] = balsara
+        self.last_neighbours = None  # the previous step's lists: freed before the new ones are built (peak memory)
         with threads_for(len(targets) * self.params.n_ngb):
             offsets, nb = neighbours_within(self._tree, h, targets, symmetric=True)
             self.last_neighbours = (np.asarray(targets, dtype=np.int64), offsets, nb)
@@ -321,9 +333,11 @@ class EntropySPH(HydroScheme):
             state["h"] = gas.h
             state["rho"] = gas.rho
             return state
-        dt = elapsed()
-        state["rho"] = gas.rho * np.exp(-gas.div_v * dt)
-        state["h"] = gas.h * np.exp(gas.div_v * dt / self.ndim)
+        dt = np.ascontiguousarray(np.broadcast_to(elapsed(), (gas.n,)), dtype=np.float64)
+        state["rho"] = np.empty(gas.n)
+        state["h"] = np.empty(gas.n)
+        with threads_for(gas.n):
+            _predict_rho_h(gas.rho, gas.h, gas.div_v, dt, float(self.ndim), state["rho"], state["h"])
         return state
 
     def densities(self, gas, pos, vel, frame) -> dict[str, np.ndarray]:
