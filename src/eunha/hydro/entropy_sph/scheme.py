@@ -74,8 +74,11 @@ def _predict_rho_h(rho, h, div_v, dt, ndim, rho_out, h_out):
 
 
 #: particle updates, as a fraction of the gas particles, after which the neighbour tree is built afresh instead of
-#: refitted (:meth:`EntropySPH.build`); measured in benchmarks/README.md
-TREE_REBUILD_FRACTION = 1.0
+#: refitted (:meth:`EntropySPH.build`).  GADGET-2's usual TreeDomainUpdateFrequency.  Measured on the Sedov blast
+#: (2 threads): 64^3 to t = 0.1 takes 110 s with 0.1, 119 s with 0 (a new tree every step) and ~120 s with 1 (the
+#: searches slow down on a stale tree around the blast, where they all happen); 32^3: 10.4 s (0.1), 9.9 s (0),
+#: 11.5 s (1).
+TREE_REBUILD_FRACTION = 0.1
 
 
 class EntropySPH(HydroScheme):
