@@ -184,6 +184,15 @@ class Simulation:
 
     def _forces(self, t: float, active: dict[str, np.ndarray], vel: dict, variables: dict) -> float:
         """All accelerations of the active particles at time t (acc is overwritten); returns E_pot at full sync."""
+        old_acc = None
+        if self.gravity is not None and self.gravity.criterion == "relative":
+            # GADGET's relative opening criterion needs each particle's last acceleration (with a long-range step,
+            # the total: short + long range); none yet at the first evaluation (the solver then makes a first
+            # geometric pass)
+            old_acc = {k: ps.acc[active[k]] + (ps.acc_pm[active[k]] if self.integrator.pm_split else 0.0)
+                       for k, ps in self.particles.items()}
+            if not any(np.any(a) for a in old_acc.values()):
+                old_acc = None
         for ps in self.particles.values():
             ps.acc[active[ps.kind]] = 0.0
         gas = self.particles.get("gas")
@@ -197,7 +206,7 @@ class Simulation:
         if self.gravity is not None:
             t0 = _time.perf_counter()
             epot = self.gravity.update(self.particles, active, self.clock.a(t), self._full_sync(active),
-                                       self.integrator.pm_split and self.integrator.is_pm_sync())
+                                       self.integrator.pm_split and self.integrator.is_pm_sync(), old_acc)
             self.diagnostics.phase_time["gravity"] += _time.perf_counter() - t0
         check_finite(self.particles, active, self.hydro, self.integrator.pm_split,
                      f"step {self.step_count} ({self.clock.describe(self.timeline.time(self.timeline.ti_current))})",

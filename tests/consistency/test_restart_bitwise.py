@@ -136,9 +136,9 @@ def test_nan_writes_a_restart_of_the_last_good_state(tmp_path, monkeypatch):
     original = GravitySolver.accelerate
     calls = {"n": 0}
 
-    def poisoned(self, particles, active, want_potential):
+    def poisoned(self, particles, active, want_potential, **kw):
         calls["n"] += 1
-        out = original(self, particles, active, want_potential)
+        out = original(self, particles, active, want_potential, **kw)
         if calls["n"] == 30:
             particles["dm"].acc[active["dm"][0]] = np.nan
         return out

@@ -54,29 +54,32 @@ class GravitySolver:
         """TreePM whose long-range (PM) part gets its own step (``Gravity.long_range_step``)."""
         return self.enabled and self.box_size is not None and self.long_range_step
 
-    def update(self, particles: dict, active: dict, a: float, want_potential: bool, pm_sync: bool) -> float:
+    def update(self, particles: dict, active: dict, a: float, want_potential: bool, pm_sync: bool,
+               old_acc: dict | None = None) -> float:
         """The gravity of one step: accelerations of the active particles into ``acc`` (with a long-range step:
         the short-range part, and at its ends the long-range part of every particle into ``acc_pm``); returns
         E_pot (physical: the comoving potential energy / a) when ``want_potential``, else NaN.
 
         In cosmological runs with ``Gravity.softening_max_physical`` the comoving softening is capped so that
-        the physical one a eps never exceeds it."""
+        the physical one a eps never exceeds it.  ``old_acc`` (per kind, rows of ``active``): the particles'
+        previous accelerations for the relative opening criterion (None: the solver makes a geometric first pass,
+        i.e. walks the tree twice)."""
         eps_max = self.softening_max_physical
         if eps_max is not None:
             self.softening = min(self.softening_comoving, eps_max / a)
         if self.split_long_range:
-            epot = self.accelerate(particles, active, want_potential, components="short")
+            epot = self.accelerate(particles, active, want_potential, components="short", old_acc=old_acc)
             if pm_sync:
                 for ps in particles.values():
                     ps.acc_pm[:] = 0.0
                 every = {k: np.arange(ps.n, dtype=np.int64) for k, ps in particles.items()}
                 epot += self.accelerate(particles, every, want_potential, components="long", field="acc_pm")
         else:
-            epot = self.accelerate(particles, active, want_potential)
+            epot = self.accelerate(particles, active, want_potential, old_acc=old_acc)
         return epot / a
 
     def accelerate(self, particles: dict, active: dict, want_potential: bool, components: str = "all",
-                   field: str = "acc") -> float:
+                   field: str = "acc", old_acc: dict | None = None) -> float:
         """Add g to ``field`` of the active particles of every type; E_pot when ``want_potential``.
 
         ``components``: "all"; or for TreePM "short" (tree part and external terms) or "long" (PM part only),
@@ -95,8 +98,11 @@ class GravitySolver:
         if self.enabled:
             # the walk costs ~ n_targets log N, the tree build ~ N: small steps run on one thread
             with threads_for(max(targets.size * 50, pos.shape[0] if targets.size > 100 else 0)):
+                a_old = (None if old_acc is None or components == "long" else
+                         np.concatenate([np.asarray(old_acc[k]).reshape(-1, 3) for k in kinds]))
                 a, phi = evaluate(pos, mass, self.softening, box_size=self.box_size, active=targets, want_acc=True,
-                                  want_pot=want_potential, components=components, options=self.options)
+                                  want_pot=want_potential, components=components, options=self.options,
+                                  old_accelerations=a_old)
             if want_potential:
                 epot += 0.5 * float(np.sum(mass[targets] * phi))
             acc += a
