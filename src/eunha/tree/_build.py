@@ -189,6 +189,28 @@ def gather_sorted(keys, pos, order):
 
 
 @njit(cache=True)
+def refit_bounds(pos_s, first_child, start, count, parent):
+    """Tight bounding boxes (bmin, bmax) of every node for positions ``pos_s`` in tree order, bottom-up (the last
+    step of :func:`build_nodes`, and of a refit for particles that have moved since the tree was built)."""
+    m = first_child.shape[0]
+    bmin = np.full((m, 3), np.inf)
+    bmax = np.full((m, 3), -np.inf)
+    for node in range(m - 1, -1, -1):
+        if first_child[node] < 0:
+            for j in range(start[node], start[node] + count[node]):
+                for a in range(3):
+                    x = pos_s[j, a]
+                    bmin[node, a] = min(bmin[node, a], x)
+                    bmax[node, a] = max(bmax[node, a], x)
+        p = parent[node]
+        if p >= 0:
+            for a in range(3):
+                bmin[p, a] = min(bmin[p, a], bmin[node, a])
+                bmax[p, a] = max(bmax[p, a], bmax[node, a])
+    return bmin, bmax
+
+
+@njit(cache=True)
 def build_nodes(keys, pos, ndim, origin, root_half, max_level, leaf_size):
     """Build the pre-ordered, compressed tree from sorted Morton keys.
 
@@ -296,20 +318,7 @@ def build_nodes(keys, pos, ndim, origin, root_half, max_level, leaf_size):
         nxt[node] = j if j < m else -1
 
     # tight bounding boxes, bottom-up
-    bmin = np.full((m, 3), np.inf)
-    bmax = np.full((m, 3), -np.inf)
-    for node in range(m - 1, -1, -1):
-        if first_child[node] < 0:
-            for j in range(start[node], start[node] + count[node]):
-                for a in range(3):
-                    x = pos[j, a]
-                    bmin[node, a] = min(bmin[node, a], x)
-                    bmax[node, a] = max(bmax[node, a], x)
-        p = parent[node]
-        if p >= 0:
-            for a in range(3):
-                bmin[p, a] = min(bmin[p, a], bmin[node, a])
-                bmax[p, a] = max(bmax[p, a], bmax[node, a])
+    bmin, bmax = refit_bounds(pos, first_child[:m], start[:m], count[:m], parent[:m])
 
     return (
         center[:m].copy(),
@@ -324,28 +333,6 @@ def build_nodes(keys, pos, ndim, origin, root_half, max_level, leaf_size):
         bmax,
         particle_leaf,
     )
-
-
-@njit(cache=True)
-def refit_bounds(pos_s, first_child, start, count, parent):
-    """Tight bounding boxes (bmin, bmax) of every node for positions ``pos_s`` in tree order, bottom-up (the
-    last loop of :func:`build_nodes`, for particles that have moved since the tree was built)."""
-    m = first_child.shape[0]
-    bmin = np.full((m, 3), np.inf)
-    bmax = np.full((m, 3), -np.inf)
-    for node in range(m - 1, -1, -1):
-        if first_child[node] < 0:
-            for j in range(start[node], start[node] + count[node]):
-                for a in range(3):
-                    x = pos_s[j, a]
-                    bmin[node, a] = min(bmin[node, a], x)
-                    bmax[node, a] = max(bmax[node, a], x)
-        p = parent[node]
-        if p >= 0:
-            for a in range(3):
-                bmin[p, a] = min(bmin[p, a], bmin[node, a])
-                bmax[p, a] = max(bmax[p, a], bmax[node, a])
-    return bmin, bmax
 
 
 @njit(cache=True, parallel=True)
