@@ -118,13 +118,15 @@ def main() -> int:
     if setups == {"mcnally"}:
         ref = {"SWIFT SPHENIX 128^2 (issue)": (list(SPHENIX_128), list(SPHENIX_128.values()))}
         prof = next(iter(infos.values()))["profile"]
+        # the solver works in box units (y and x of period 1, so k = 4 pi); rates scale as 1 / L
         mode = linear_growth_rate(lambda y: prof.density(y), lambda y: prof.vx(y), prof.P, prof.gamma,
-                                  4.0 * np.pi / prof.box[0], n=256)
-        print(f"\nlinear theory (eunha.analysis.kh_linear, k = 4 pi): growth rate {mode.growth_rate:.3f}")
+                                  4.0 * np.pi, n=256)
+        rate = mode.growth_rate / prof.box[0]
+        print(f"\nlinear theory (eunha.analysis.kh_linear, k = 4 pi / L): growth rate {rate:.3f}")
         print(f"measured growth rate, fit of ln M over {args.fit[0]:g} <= t <= {args.fit[1]:g}:")
         for key, (t, M) in series.items():
             g = growth_rate(t, M, *args.fit)
-            print(f"  {key:45s} {'-' if g is None else f'{g:.3f}  ({g / mode.growth_rate:.2f} of linear theory)'}")
+            print(f"  {key:45s} {'-' if g is None else f'{g:.3f}  ({g / rate:.2f} of linear theory)'}")
         conv = convergence(series, infos)
         if conv:
             print("convergence: max |M_a / M_b - 1| over 0 < t <= 1.5")

@@ -27,7 +27,7 @@ from numba import njit, prange
 from .parallel import threads_for
 from .particles import ParticleSet
 
-__all__ = ["Integrator", "drift_positions", "wrap_periodic"]
+__all__ = ["Integrator", "wrap_periodic"]
 
 # The per-step O(N) work (drift of every particle, velocity prediction, kicks of the active ones) runs in fused
 # numba loops: no (N, 3) temporaries, one pass over memory, threads for large sets.  Each element is computed by
@@ -35,23 +35,30 @@ __all__ = ["Integrator", "drift_positions", "wrap_periodic"]
 # results are bitwise those of the numpy code and independent of the thread count.
 
 
+@njit(cache=True, inline="always")
+def _wrapped(x, length):
+    """x wrapped into [0, L): Python's (and np.mod's) float modulo, which can return exactly L for tiny negative
+    inputs, mapped to 0."""
+    y = x % length
+    return 0.0 if y >= length else y
+
+
 @njit(cache=True, parallel=True)
 def _wrap_kernel(pos, box, ndim):
     for i in prange(pos.shape[0]):
         for d in range(ndim):
-            x = pos[i, d] % box[d]  # Python semantics, as np.mod: result in [0, L]
-            pos[i, d] = 0.0 if x >= box[d] else x  # np.mod can return exactly L for tiny negative inputs
+            pos[i, d] = _wrapped(pos[i, d], box[d])
 
 
 @njit(cache=True, parallel=True)
 def _drift_kernel(pos, vel, dt, box, ndim, periodic):
+    """x += v dt for every particle, wrapped on the first ``ndim`` axes if ``periodic``."""
     for i in prange(pos.shape[0]):
         for d in range(3):
             pos[i, d] = pos[i, d] + vel[i, d] * dt
         if periodic:
             for d in range(ndim):
-                x = pos[i, d] % box[d]
-                pos[i, d] = 0.0 if x >= box[d] else x
+                pos[i, d] = _wrapped(pos[i, d], box[d])
 
 
 @njit(cache=True, parallel=True)
@@ -87,11 +94,6 @@ def wrap_periodic(pos: np.ndarray, box: np.ndarray, ndim: int) -> None:
     with threads_for(pos.shape[0]):
         _wrap_kernel(pos, np.asarray(box, dtype=np.float64), int(ndim))
 
-
-def drift_positions(pos: np.ndarray, vel: np.ndarray, dt: float) -> None:
-    """x += v dt for every particle (in place); ``vel`` is the half-step velocity."""
-    with threads_for(pos.shape[0]):
-        _drift_kernel(pos, vel, float(dt), np.zeros(3), 3, False)
 
 
 def _per_particle(f, n: int) -> np.ndarray:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from eunha.analysis.kh_linear import fourier_derivative_matrix, linear_growth_rate
+from eunha.analysis.kh_linear import fourier_derivative_matrix, linear_growth_rate, linear_operator
 
 
 def test_fourier_derivative_is_spectral():
@@ -15,6 +15,23 @@ def test_fourier_derivative_is_spectral():
     np.testing.assert_allclose(D @ f, df, atol=1e-10)
     with pytest.raises(ValueError, match="even"):
         fourier_derivative_matrix(31)
+
+
+def test_sound_waves_of_a_uniform_flow():
+    """The compressible terms: a uniform gas moving at U0 carries sound waves omega = k U0 +- c sqrt(k^2 +
+    (2 pi m)^2), c^2 = gamma P0 / rho0, each m != 0 twice (+-m) and each sign of omega -- a factor in gamma P0, in p / rho or in a
+    derivative term would move them (the Michalke test, incompressible, does not see these terms)."""
+    n, k, P0, gamma, rho0, U0 = 32, 3 * np.pi, 2.0, 1.4, 1.3, 0.3
+    _, A = linear_operator(lambda y: rho0 + 0 * y, lambda y: U0 + 0 * y, P0, gamma, k, n)
+    w = np.linalg.eigvals(A)
+    assert np.max(np.abs(w.imag)) < 1e-10  # no growth without shear
+    shifted = np.sort(np.abs(w.real - k * U0))
+    acoustic = shifted[shifted > 1e-8 * k]  # the n advected vorticity modes sit at omega = k U0
+    c = np.sqrt(gamma * P0 / rho0)
+    # m = 0 also gets the Nyquist mode's pair (the collocation derivative of the Nyquist mode is 0)
+    for m, mult in ((0, 4), (1, 4), (2, 4)):
+        expected = c * np.sqrt(k**2 + (2 * np.pi * m) ** 2)
+        assert np.sum(np.isclose(acoustic, expected, rtol=1e-10)) == mult, (m, expected)
 
 
 def test_michalke_tanh_layer():

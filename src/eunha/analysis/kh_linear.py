@@ -16,7 +16,8 @@ of wavenumbers below ``resolved_tol`` of the total); the mode amplitude of a run
 has projected onto this mode (McNally's M is linear in the perturbation).
 
 Validated (tests/unit/test_kh_linear.py) against Michalke (1964): a tanh shear layer U = (dU/2) tanh(y/delta) of
-uniform density in the incompressible limit has the largest growth rate 0.1897 dU/(2 delta) at k delta = 0.4446.
+uniform density in the incompressible limit has the largest growth rate 0.1897 dU/(2 delta) at k delta = 0.4446;
+and, for the compressible terms, against the sound waves of a uniform gas at rest, omega = c sqrt(k^2 + (2 pi m)^2).
 
 Units: y in box units (period 1), k in radians per box length, U and sqrt(P0/rho0) in any velocity unit; sigma
 and omega in the inverse time unit that goes with them.
@@ -29,7 +30,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["LinearMode", "fourier_derivative_matrix", "linear_growth_rate"]
+__all__ = ["LinearMode", "fourier_derivative_matrix", "linear_growth_rate", "linear_operator"]
 
 
 @dataclass(frozen=True)
@@ -65,13 +66,10 @@ def _spectral_tail(f: np.ndarray) -> float:
     return float(a[kk > n / 3].sum() / tot) if tot > 0 else 0.0
 
 
-def linear_growth_rate(rho: Callable, U: Callable, P0: float, gamma: float, k: float, n: int = 512,
-                       resolved_tol: float = 1e-3) -> LinearMode:
-    """The fastest-growing resolved linear mode of wavenumber ``k`` (module docstring).
-
-    ``rho(y)``, ``U(y)``: vectorised callables, periodic with period 1; ``P0`` the uniform pressure; ``n`` the
-    number of collocation points (even).  Raises ValueError if no growing mode is resolved.
-    """
+def linear_operator(rho: Callable, U: Callable, P0: float, gamma: float, k: float, n: int
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(y, A): the collocation points and the (3n, 3n) matrix of ``omega q = A q`` for q = (u, v, p) at the points
+    (module docstring)."""
     y = np.arange(n) / n
     r = np.asarray(rho(y), dtype=np.float64)
     Uy = np.asarray(U(y), dtype=np.float64)
@@ -87,6 +85,17 @@ def linear_growth_rate(rho: Callable, U: Callable, P0: float, gamma: float, k: f
         [Z, kU, -1j * D / r[:, None]],
         [gamma * P0 * k * I, -1j * gamma * P0 * D, kU],
     ])
+    return y, A
+
+
+def linear_growth_rate(rho: Callable, U: Callable, P0: float, gamma: float, k: float, n: int = 512,
+                       resolved_tol: float = 1e-3) -> LinearMode:
+    """The fastest-growing resolved linear mode of wavenumber ``k`` (module docstring).
+
+    ``rho(y)``, ``U(y)``: vectorised callables, periodic with period 1; ``P0`` the uniform pressure; ``n`` the
+    number of collocation points (even).  Raises ValueError if no growing mode is resolved.
+    """
+    y, A = linear_operator(rho, U, P0, gamma, k, n)
     w, V = np.linalg.eig(A)
     floor = 1e-9 * np.max(np.abs(w))  # round-off: a stable operator's real eigenvalues come out with |Im| ~ 1e-13
     for idx in np.argsort(-w.imag):

@@ -64,6 +64,7 @@ __all__ = ["EntropySPH"]
 _INVT = (0.0, 0.0, -1.0, 0.0)
 _NONE = (0.0, 0.0, 0.0, 0.0)
 
+
 @njit(cache=True, parallel=True)
 def _predict_rho_h(rho, h, div_v, dt, ndim, rho_out, h_out):
     """rho exp(-div v dt) and h exp(div v dt / ndim) of every particle (GADGET-2's prediction), one pass."""
