@@ -34,6 +34,7 @@ from .hydro.base import Frame
 from .ics import make_initial_conditions
 from .integrator import Integrator
 from .io.atomic import ensure_writable_directory
+from .memory import tune_allocator
 from .output import Outputs
 from .particles import ParticleSet, check_particles, fields_nbytes, run_fields
 from .subgrid import apply_models, convert_in_step, make_models
@@ -88,6 +89,7 @@ class Simulation:
     """
 
     def __init__(self, params: Parameters, output_dir: str | os.PathLike | None = None, restart: bool = False):
+        tune_allocator()  # large temporaries go back to the system when freed (eunha.memory)
         self.params = params
         run, ti = params.Run, params.TimeIntegration
         self.output_dir = Path(output_dir or params.Output.directory or os.path.join("output", run.name))
@@ -326,8 +328,8 @@ class Simulation:
         if self.step_count >= max_steps:
             raise RunError(f"TimeIntegration.max_steps = {max_steps} reached at "
                            f"{self.clock.describe(self.timeline.time(self.timeline.ti_current))}")
-        if rs.enabled and (self._last_good is None or self._synchronised):
-            self._last_good = capture(self)
+        if rs.enabled and rs.last_good_copy and (self._last_good is None or self._synchronised):
+            self._last_good = capture(self)  # a copy of every restart field (memory: Restarts.last_good_copy)
         try:
             self.step()
         except NonFiniteError as exc:
@@ -345,8 +347,9 @@ class Simulation:
         """Run to the end time (or until a signal / ``stop_after_steps``, after writing a restart file).
 
         Restart files are written every ``Restarts.interval_wall_minutes`` of wall time, when SIGTERM or SIGINT
-        arrives (``Restarts.on_signal``), and, if a NaN or inf appears, for the last good state (the last step
-        at which all particles were synchronised) before the run stops with :class:`NonFiniteError`.
+        arrives (``Restarts.on_signal``), and, with ``Restarts.last_good_copy``, if a NaN or inf appears, for the
+        last good state (the last step at which all particles were synchronised) before the run stops with
+        :class:`NonFiniteError`.
         """
         rs = self.params.Restarts
         self.diagnostics.start_clock()

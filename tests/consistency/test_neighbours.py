@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import eunha.tree
-from eunha.tree import build_tree, knn, knn_points, neighbours_within
+from eunha.tree import build_tree, knn, knn_points, neighbours_within, tree_ordered
 
 # The k-th distance must agree with cKDTree to round-off: both compute sqrt(sum dx^2) in float64.
 DIST_RTOL = 1e-12
@@ -323,6 +323,33 @@ def test_neighbours_within_targets_and_repeats(monkeypatch):
     for symmetric in (True, False):
         refs = _brute_within(pos, 3, box, False, h, symmetric)
         _check_lists(*neighbours_within(tree, h, targets=sparse, symmetric=symmetric), refs, sparse)
+
+
+def test_neighbours_within_tree_ordered_targets_compact_in_place(monkeypatch):
+    """Targets in tree order (the SPH schemes' order) take the in-place compaction path: the same rows as for
+    the same targets in any other order, for all or a subset of the particles, and with chunks that overflow
+    their slots (then the copying path)."""
+    rng = np.random.default_rng(SEED + 9)
+    n, box = 3000, 1.0
+    pos = _particles("uniform", n, 3, rng, box)
+    tree = build_tree(pos, box=box, periodic=True)
+    h = knn(tree, 40)[0][:, -1] * rng.uniform(0.9, 1.1, n)
+    for subset in (np.arange(n), np.sort(rng.permutation(n)[:1100])):
+        ordered = tree_ordered(tree, subset)
+        assert sorted(ordered.tolist()) == subset.tolist()
+        for symmetric in (True, False):
+            ref = _brute_within(pos, 3, box, True, h, symmetric)
+            neighbours_within(tree, h, targets=ordered, symmetric=symmetric)  # sets the slot estimate
+            off, ind = neighbours_within(tree, h, targets=ordered, symmetric=symmetric)
+            assert ind.base is None and ind.shape == (off[-1],)  # compacted and shrunk in place (numpy-owned)
+            _check_lists(off, ind, ref, ordered)
+            off_s, ind_s = neighbours_within(tree, h, targets=subset, symmetric=symmetric)
+            rows = {int(t): ind_s[off_s[r]:off_s[r + 1]].tolist() for r, t in enumerate(subset)}
+            assert all(ind[off[r]:off[r + 1]].tolist() == rows[int(t)] for r, t in enumerate(ordered))
+    monkeypatch.setattr(eunha.tree, "NW_CHUNK_TARGETS", 64)
+    monkeypatch.setitem(eunha.tree._nw_est, "symmetric", 1)
+    ordered = tree_ordered(tree, np.arange(n))
+    _check_lists(*neighbours_within(tree, h, targets=ordered), _brute_within(pos, 3, box, True, h, True), ordered)
 
 
 @pytest.mark.parametrize("periodic", [True, False])

@@ -132,7 +132,7 @@ def test_changed_particle_parameters_are_refused(tmp_path):
 def test_nan_writes_a_restart_of_the_last_good_state(tmp_path, monkeypatch):
     from eunha.gravity.runner import GravitySolver
 
-    params = _params("gravity_block_steps")
+    params = _params("gravity_block_steps", ["Restarts:last_good_copy=true"])
     original = GravitySolver.accelerate
     calls = {"n": 0}
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from eunha.timestep.clock import Clock
-from eunha.timestep.limiter import limit_active_bins, wake_up, wake_up_targets
+from eunha.timestep.limiter import limit_and_wake, wake_up
 
 DT_BASE = 1e-3
 
@@ -32,16 +32,35 @@ def test_woken_particle_gets_the_kick_of_the_shortened_step():
     np.testing.assert_allclose(entropy, A0 + 0.5 * (dA0 + dA1) * L, rtol=0, atol=1e-15)
 
 
+def _limit(act, rows, offsets, nb, time_bin, new_bin, n):
+    slot, allowed = np.full(n, -1, dtype=np.int64), np.full(n, 127, dtype=np.int64)
+    out = limit_and_wake(act, rows, offsets, nb, time_bin, new_bin, 2, slot, allowed)
+    assert np.all(slot == -1) and np.all(allowed == 127)  # the scratch arrays are restored
+    return out
+
+
 def test_limit_and_wake_targets():
     # particles 0 (active, new bin 1) and neighbours 1 (inactive, bin 6) and 2 (inactive, bin 3)
-    targets = np.array([0])
+    act, rows = np.array([0]), np.array([0])
     offsets = np.array([0, 3])
-    nb = np.array([0, 1, 2])
-    time_bin = np.array([5, 6, 3])
-    is_active = np.array([True, False, False])
-    capped = limit_active_bins(targets, offsets, nb, time_bin, is_active, np.array([4]), 2)
+    nb = np.array([0, 1, 2], dtype=np.int32)
+    time_bin = np.array([5, 6, 3], dtype=np.int8)
+    capped, _, _ = _limit(act, rows, offsets, nb, time_bin, np.array([4]), 3)
     assert capped[0] == 4  # 4 <= (neighbour bin 3) + 2: unchanged
-    capped = limit_active_bins(targets, offsets, nb, time_bin, is_active, np.array([9]), 2)
+    capped, _, _ = _limit(act, rows, offsets, nb, time_bin, np.array([9]), 3)
     assert capped[0] == 5  # bin 9 capped at min neighbour bin (3) + 2
-    allowed = wake_up_targets(targets, offsets, nb, np.array([1]), is_active, time_bin, 2)
-    assert allowed[1] == 3 and allowed[2] == -1 and allowed[0] == -1  # 6 > 1 + 2 is woken, 3 <= 3 is not
+    _, woken, allowed = _limit(act, rows, offsets, nb, time_bin, np.array([1]), 3)
+    assert list(woken) == [1] and list(allowed) == [3]  # 6 > 1 + 2 is woken, 3 <= 3 is not
+
+
+def test_limiter_rows_in_any_order_and_active_chains():
+    # active 0, 1, 3 with lists in the order (3, 0, 1): 1's cap comes from 0's capped bin (Gauss-Seidel)
+    act = np.array([0, 1, 3])
+    list_targets = np.array([3, 0, 1])
+    offsets = np.array([0, 2, 4, 6])
+    nb = np.array([3, 4, 0, 2, 1, 0], dtype=np.int32)  # 3: {4}; 0: {2}; 1: {0}
+    rows = np.argsort(list_targets, kind="stable")
+    time_bin = np.array([9, 9, 1, 9, 8, 9], dtype=np.int8)
+    capped, woken, allowed = _limit(act, rows, offsets, nb, time_bin, np.array([7, 9, 2]), 6)
+    assert list(capped) == [3, 5, 2]  # 0: bin(2) + 2 = 3; 1: 3 + 2 = 5; 3: 2 (its neighbour 4 has 8)
+    assert list(woken) == [4] and list(allowed) == [4]  # 4 (bin 8) listed by 3 (new bin 2): allowed 4

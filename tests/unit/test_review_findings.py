@@ -74,7 +74,8 @@ def test_energy_correction_rate_of_a_tied_shell():
     dist, idx = knn(scheme._tree, k + 1, targets)
     h = np.zeros(len(pos))
     h[targets] = dist[:, k - 1]
-    got = scheme._hdot(pos, vel, targets, {j: dist[:, j] for j in range(dist.shape[1])}, idx, h, k)
+    got = scheme._hdot(pos, vel, targets, {j: dist[:, j] for j in range(dist.shape[1])},
+                       np.ascontiguousarray(idx[:, k - 1]), h, k)
     # forward difference: at a tie the N-th distance has a kink (backwards the tied set's order reverses)
     eps = 1e-8 / n_side
     expected = np.array([(_nth_distance(pos + eps * vel, i, k, box) - _nth_distance(pos, i, k, box)) / eps

@@ -174,6 +174,11 @@ class RestartsSection(_Section):
     on_signal: bool = Field(
         True, description="On SIGTERM / SIGINT write a restart file and stop cleanly (batch wall-clock limits)."
     )
+    last_good_copy: bool = Field(
+        False, description="Keep an in-memory copy of the state at the last step where all particles were "
+        "synchronised, written as a restart file if a NaN or inf stops the run. Costs one copy of every particle's "
+        "restart fields (about 230 bytes per gas particle in an adiabatic SPH run); without it the run stops with "
+        "the error and the periodic restart files stay as they were.")
 
 
 def _registered(value: str, module: str) -> str:

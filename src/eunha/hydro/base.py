@@ -24,7 +24,18 @@ import numpy as np
 
 from ..particles import FieldSpec, ParticleSet
 
-__all__ = ["Frame", "HydroScheme"]
+__all__ = ["Frame", "HydroScheme", "list_rows"]
+
+
+def list_rows(targets: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Rows of the particles ``idx`` in neighbour lists whose rows are ``targets`` (any order, no repeats):
+    -1 where a particle has no row (:attr:`HydroScheme.last_neighbours`)."""
+    idx = np.asarray(idx, dtype=np.int64)
+    order = np.argsort(targets, kind="stable")
+    srt = targets[order]
+    pos = np.minimum(np.searchsorted(srt, idx), max(srt.size - 1, 0))
+    found = (srt.size > 0) & (srt[pos] == idx) if srt.size else np.zeros(idx.shape, dtype=bool)
+    return np.where(found, order[pos] if srt.size else -1, -1)
 
 
 @dataclass(frozen=True)
@@ -55,7 +66,8 @@ class HydroScheme:
     FINITE: ClassVar[tuple[str, ...]] = ("acc_hydro", "rho", "h")
 
     #: the force neighbour lists of the last :meth:`update` (targets, offsets, flat indices): the time-step
-    #: limiter and subgrid models use them
+    #: limiter and subgrid models use them.  ``targets`` are the active gas of the step in the scheme's order (not
+    #: necessarily ascending; the SPH schemes use the tree order): look rows up with :func:`list_rows`
     last_neighbours: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # -- the step ---------------------------------------------------------------------------------------

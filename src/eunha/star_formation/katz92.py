@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..constants import PROTON_MASS_G, gravitational_constant, physical_unit_triplet
+from ..hydro.base import list_rows
 from ..particles import METALLICITY, FieldSpec
 from ..rng import stream_key, uniforms
 from .base import StarFormationModel
@@ -139,9 +140,8 @@ class Katz92StarFormation(StarFormationModel):
         if lists is None:
             return
         targets, offsets, nb = lists
-        rows = np.searchsorted(targets, new)
-        ok = (rows < targets.size) & (targets[np.minimum(rows, targets.size - 1)] == new)
-        rows = rows[ok]
+        rows = list_rows(targets, new)
+        rows = rows[rows >= 0]
         if rows.size == 0:
             return
         counts = offsets[rows + 1] - offsets[rows]

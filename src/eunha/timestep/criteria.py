@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .limiter import MAX_BIN_DIFFERENCE, limit_active_bins, restart_step_now, wake_up, wake_up_targets
+from .limiter import MAX_BIN_DIFFERENCE, limit_and_wake, restart_step_now, wake_up
 
 __all__ = ["TimeStepper"]
 
@@ -44,6 +44,7 @@ class TimeStepper:
         self.hydro = hydro
         self.models = tuple(models)
         self.woken_total = 0
+        self._slot = self._allowed = None  # the limiter's scratch arrays (limit_and_wake)
 
     def criterion_steps(self, ps, idx: np.ndarray) -> np.ndarray:
         """Largest acceptable step (timeline units) of each particle ``idx`` of the set ``ps``."""
@@ -151,17 +152,17 @@ class TimeStepper:
         """Saitoh & Makino limiter on the gas, over the force neighbour lists of this step."""
         tl = self.timeline
         targets, offsets, nb = self.hydro.last_neighbours
-        if not np.array_equal(targets, act):
+        rows = np.argsort(targets, kind="stable")  # the lists' rows in ascending particle order (act's order)
+        if targets.shape != act.shape or not np.array_equal(targets[rows], act):
             raise RuntimeError("internal: the limiter needs the neighbour lists of the active particles")
-        is_active = np.zeros(gas.n, dtype=np.bool_)
-        is_active[act] = True
-        tb = gas.time_bin.astype(np.int64)
-        bins = limit_active_bins(act, offsets, nb, tb, is_active, bins, MAX_BIN_DIFFERENCE)
-        allowed = wake_up_targets(act, offsets, nb, bins, is_active, tb, MAX_BIN_DIFFERENCE)
-        woken = np.flatnonzero(allowed >= 0)
+        if self._slot is None or self._slot.shape[0] != gas.n:
+            self._slot = np.full(gas.n, -1, dtype=np.int64)
+            self._allowed = np.full(gas.n, 127, dtype=np.int64)
+        bins, woken, allowed = limit_and_wake(act, rows, offsets, nb, gas.time_bin, bins, MAX_BIN_DIFFERENCE,
+                                              self._slot, self._allowed)
         if woken.size:
             pairs = [(gas.data[v], gas.data[r]) for v, r in self.hydro.INTEGRATED]
-            wake_up(woken, allowed[woken], ti_now, tl.t_begin, tl.dt_base, self.clock, gas.pos, gas.vel, gas.acc,
+            wake_up(woken, allowed, ti_now, tl.t_begin, tl.dt_base, self.clock, gas.pos, gas.vel, gas.acc,
                     gas.acc_hydro, pairs, gas.ti_begin, gas.ti_end, gas.time_bin)
             self.woken_total += woken.size
         return bins

@@ -21,60 +21,85 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["MAX_BIN_DIFFERENCE", "limit_active_bins", "wake_up_targets", "wake_up", "restart_step_now"]
+__all__ = ["MAX_BIN_DIFFERENCE", "limit_and_wake", "wake_up", "restart_step_now"]
 
 #: largest allowed difference of time bins between neighbours (factor 4 in step length)
 MAX_BIN_DIFFERENCE = 2
 
 
 @njit(cache=True)
-def limit_active_bins(targets, offsets, nb_idx, time_bin, is_active, new_bin, max_diff):
-    """Cap each active particle's new bin by its neighbours' bins + max_diff (two passes propagate it).
+def _grow(a, n):
+    b = np.empty(2 * a.shape[0], dtype=a.dtype)
+    b[:n] = a[:n]
+    return b
 
-    ``time_bin`` holds the current bins (used for inactive neighbours), ``new_bin`` (per target) the
-    criterion bins of the active particles; ``is_active`` flags active particles and ``slot`` maps a
-    particle to its target row.  Returns the capped ``new_bin`` (a copy).
+
+@njit(cache=True)
+def limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slot, allowed):
+    """Both parts of the limiter over the force lists of the active particles ``act`` (ascending).
+
+    Row ``rows[p]`` of the CSR lists (``offsets``, ``nb_idx``) holds the neighbours of ``act[p]`` (the lists may
+    come in another order than ``act``); ``time_bin`` the current bins (read for inactive neighbours),
+    ``new_bin[p]`` the criterion bin of ``act[p]``.
+
+    1. Each active particle's new bin is capped at its neighbours' bins + ``max_diff`` (active neighbours with
+       their capped new bins), two passes in ascending order of ``act`` (Gauss-Seidel: a pass sees the caps of
+       the particles before it).
+    2. Each inactive neighbour j gets allowed(j) = min_i new_bin_i + max_diff over the active i that list it,
+       and is woken if ``time_bin[j] > allowed(j)``.
+
+    ``slot`` (N, int64, all -1) and ``allowed`` (N, int64, all 127) are scratch arrays that are restored before
+    returning, so a step costs in proportion to the lists, not to N.  Returns (capped new bins, woken particles
+    ascending, their allowed bins).
     """
-    n = time_bin.shape[0]
-    slot = np.full(n, -1, dtype=np.int64)
-    for t in range(targets.shape[0]):
-        slot[targets[t]] = t
+    na = act.shape[0]
+    for p in range(na):
+        slot[act[p]] = p
     out = new_bin.copy()
     for _ in range(2):
-        for t in range(targets.shape[0]):
-            i = targets[t]
-            cap = out[t]
+        for p in range(na):
+            i = act[p]
+            t = rows[p]
+            cap = out[p]
             for q in range(offsets[t], offsets[t + 1]):
                 j = nb_idx[q]
                 if j == i:
                     continue
-                bj = out[slot[j]] if is_active[j] else time_bin[j]
+                sj = slot[j]
+                bj = out[sj] if sj >= 0 else np.int64(time_bin[j])
                 if bj + max_diff < cap:
                     cap = bj + max_diff
-            out[t] = cap
-    return out
-
-
-@njit(cache=True)
-def wake_up_targets(targets, offsets, nb_idx, new_bin, is_active, time_bin, max_diff):
-    """Inactive particles that must be woken up and the bin they are allowed: -1 where none.
-
-    For each inactive neighbour j of an active particle i: allowed(j) = min_i new_bin_i + max_diff; j is
-    woken if time_bin_j > allowed(j).
-    """
-    n = time_bin.shape[0]
-    allowed = np.full(n, 127, dtype=np.int64)
-    for t in range(targets.shape[0]):
-        b = new_bin[t] + max_diff
+            out[p] = cap
+    touched = np.empty(256, dtype=np.int64)
+    nt = 0
+    for p in range(na):
+        b = out[p] + max_diff
+        t = rows[p]
         for q in range(offsets[t], offsets[t + 1]):
             j = nb_idx[q]
-            if not is_active[j] and b < allowed[j]:
+            if slot[j] < 0 and b < allowed[j]:
+                if allowed[j] == 127:
+                    if nt == touched.shape[0]:
+                        touched = _grow(touched, nt)
+                    touched[nt] = j
+                    nt += 1
                 allowed[j] = b
-    out = np.full(n, -1, dtype=np.int64)
-    for j in range(n):
-        if not is_active[j] and time_bin[j] > allowed[j]:
-            out[j] = allowed[j]
-    return out
+    woken = np.empty(nt, dtype=np.int64)
+    wbin = np.empty(nt, dtype=np.int64)
+    nw = 0
+    for a in range(nt):
+        j = touched[a]
+        if time_bin[j] > allowed[j]:
+            woken[nw] = j
+            nw += 1
+    woken = np.sort(woken[:nw])
+    for a in range(nw):
+        wbin[a] = allowed[woken[a]]
+    for a in range(nt):
+        allowed[touched[a]] = 127
+    for p in range(na):
+        slot[act[p]] = -1
+    return out, woken, wbin[:nw]
 
 
 def wake_up(idx, allowed_bin, ti_now, t_begin, dt_base, clock, pos, vel, acc, acc_hydro, integrated,

@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._build import _as_box, build_tree_arrays, gather_rows, refit_bounds, wrap_positions
-from ._common import min_image
+from ._common import inverse_order, min_image
 from ._knn import knn_points_search, knn_search
 from ._range import NW_CHUNK_TARGETS, neighbour_lists, node_hmax
 
@@ -38,6 +38,7 @@ __all__ = [
     "neighbours_within",
     "refit_tree",
     "tree_node_hmax",
+    "tree_ordered",
 ]
 
 class Tree(NamedTuple):
@@ -304,6 +305,18 @@ _NW_EST0 = 96
 _nw_est = {"symmetric": _NW_EST0, "gather": _NW_EST0}
 
 
+def tree_ordered(tree: Tree, targets) -> np.ndarray:
+    """``targets`` (original indices) reordered along the tree (Morton) order.
+
+    The searches take their targets in this order anyway; given them so, :func:`neighbours_within` returns its
+    lists without the copy into the callers' order (rows follow ``targets`` either way), and consecutive targets
+    are neighbours in space (cache locality for the loops over the lists)."""
+    targets = np.asarray(targets, dtype=np.int64).reshape(-1)
+    if targets.size == 0:
+        return targets
+    return targets[np.argsort(inverse_order(tree)[targets], kind="stable")]
+
+
 def neighbours_within(
     tree: Tree, h: np.ndarray, targets=None, symmetric: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -345,7 +358,8 @@ def neighbours_within(
     applies the exact pair test to its group's list.  All filters preserve order, so the rows come
     out sorted without a per-row sort.  Lists are written in one pass to per-chunk buffers (chunks of
     ``NW_CHUNK_TARGETS`` targets, independent of the thread count, so results are identical for any
-    number of threads) and then copied to CSR order.  Super-groups with only a few targets (sparse
+    number of threads) and then copied to CSR order, or, when the targets come in tree order
+    (:func:`tree_ordered`), compacted in place.  Super-groups with only a few targets (sparse
     target subsets) sort each short list instead of the candidates.
 
     Speed (benchmarks/neighbours.py, one core, h from the kNN): ~2e6 targets/s at 32 neighbours

@@ -607,6 +607,25 @@ def csr_assemble_parallel(rows, tbeg, tcnt, buf, buf2):
 
 
 @njit(cache=True)
+def csr_compact_in_place(tbeg, tcnt, buf):
+    """CSR offsets of rows ``t`` = ``buf[tbeg[t]:tbeg[t]+tcnt[t]]`` with the rows moved left into ``buf[:offsets[-1]]``
+    in place (rows in target order, ``tbeg`` increasing with ``offsets[t] <= tbeg[t]``: every move goes left, so a
+    forward copy is safe).  Serial: the moves overlap."""
+    nt = tbeg.shape[0]
+    offsets = np.empty(nt + 1, dtype=np.int64)
+    offsets[0] = 0
+    for t in range(nt):
+        d = offsets[t]
+        s = tbeg[t]
+        c = tcnt[t]
+        if s != d:
+            for a in range(c):
+                buf[d + a] = buf[s + a]
+        offsets[t + 1] = d + c
+    return offsets
+
+
+@njit(cache=True)
 def csr_assemble_serial(rows, tbeg, tcnt, buf, buf2):
     """Serial twin of :func:`csr_assemble_parallel`."""
     offsets = _csr_offsets(rows, tcnt)
@@ -619,6 +638,14 @@ def csr_assemble_serial(rows, tbeg, tcnt, buf, buf2):
 # ------------------------------------------------------------------------------------------------
 # drivers (called by eunha.tree.tree_node_hmax / neighbours_within)
 # ------------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _is_identity(rows):
+    for t in range(rows.shape[0]):
+        if rows[t] != t:
+            return False
+    return True
+
+
 def node_hmax(tree, h: np.ndarray) -> np.ndarray:
     """:func:`eunha.tree.tree_node_hmax` (see there)."""
     h = np.asarray(h, dtype=np.float64).reshape(-1)
@@ -707,6 +734,15 @@ def neighbour_lists(
     job = nw_job(cstart, sstart, gstart, tgt, symmetric, True, row_est, geo)
     run(np.arange(nch, dtype=np.int64), job, buf, cbase, ccap, tbeg, tcnt, cneed)
     over = np.flatnonzero(cneed > ccap)
+    est_next = int(1.25 * float(cneed.sum()) / nt) + 8
+    if over.size == 0 and _is_identity(rows):
+        # targets given in tree order (the SPH schemes pass them so): the rows already lie in output order in
+        # the staging buffer, so it is compacted in place and shrunk (realloc) instead of copied to a new
+        # array -- the lists' peak memory is one copy, not two
+        est_cache[key] = est_next
+        offsets = csr_compact_in_place(tbeg, tcnt, buf)
+        buf.resize((int(offsets[-1]),), refcheck=False)
+        return offsets, buf
     if over.size:
         # repeat the chunks that did not fit into a second buffer of exactly the needed size
         base2 = np.zeros(nch, dtype=np.int64)
@@ -722,6 +758,6 @@ def neighbour_lists(
         )
     else:
         buf2 = buf[:0]
-    est_cache[key] = int(1.25 * float(cneed.sum()) / nt) + 8
+    est_cache[key] = est_next
     assemble = csr_assemble_parallel if parallel else csr_assemble_serial
     return assemble(rows, tbeg, tcnt, buf, buf2)

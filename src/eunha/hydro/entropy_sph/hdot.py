@@ -51,14 +51,15 @@ def nth_neighbour_rates(pos, vel, targets, n_th, box, periodic):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def tied_shell_rates(pos, vel, targets, offsets, nb_idx, h, n_ngb, tol, box, periodic):
     """dh/dt of each target from its candidate neighbours (CSR ``offsets``/``nb_idx`` holding at least every
-    particle within h (1 + tol)); see the module docstring.  Returns (rates, tied_count) per target."""
+    particle within h (1 + tol)); see the module docstring.  Returns (rates, tied_count) per target (each
+    target independent: one thread per target)."""
     nt = targets.shape[0]
     rates = np.zeros(nt)
     tied_count = np.zeros(nt, dtype=np.int64)
-    for t in range(nt):
+    for t in prange(nt):
         i = targets[t]
         hi = h[i]
         lo = hi * (1.0 - tol)

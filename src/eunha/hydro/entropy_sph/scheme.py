@@ -50,10 +50,11 @@ import numpy as np
 from numba import njit, prange
 
 from ...config.schema import HydroSection
+from ...memory import release_free_memory
 from ...io.snapshot import SnapshotDataset
 from ...parallel import threads_for
 from ...particles import FieldSpec
-from ...tree import build_tree, knn, neighbours_within, refit_tree
+from ...tree import build_tree, knn, neighbours_within, refit_tree, tree_ordered
 from ..base import Frame, HydroScheme
 from .density import sph_density
 from .hdot import TIE_TOLERANCE, nth_neighbour_rates, tied_shell_rates
@@ -80,6 +81,14 @@ def _predict_rho_h(rho, h, div_v, dt, ndim, rho_out, h_out):
 #: searches slow down on a stale tree around the blast, where they all happen); 32^3: 10.4 s (0.1), 9.9 s (0),
 #: 11.5 s (1).
 TREE_REBUILD_FRACTION = 0.1
+
+#: active fraction of the gas above which a step returns the allocator's free memory to the system before its
+#: neighbour searches (:func:`eunha.memory.release_free_memory`): those steps set the run's peak memory
+LARGE_STEP_FRACTION = 0.25
+
+#: tied targets whose candidate lists the energy correction searches at once (:meth:`EntropySPH._hdot`): bounds
+#: the lists' memory (about 60 int32 entries per target in 3D) without changing any result.
+TIE_BATCH = 32768
 
 
 class EntropySPH(HydroScheme):
@@ -161,6 +170,7 @@ class EntropySPH(HydroScheme):
                  or self._updates_since_build + n_active > TREE_REBUILD_FRACTION * len(pos))
         with threads_for(len(pos)):
             if fresh:
+                t = self._tree = None  # the old tree is freed before the new one is built (peak memory)
                 self._tree = build_tree(pos, ndim=self.ndim, box=self.frame_box, periodic=self.periodic,
                                         leaf_size=self.leaf_size)
                 self._updates_since_build = 0
@@ -185,6 +195,8 @@ class EntropySPH(HydroScheme):
         correct = self.params.energy_correction
         # the energy correction looks one neighbour further, to see a tie at the N-th distance
         kq = k + 1 if (correct and k < len(mass)) else k
+        if len(targets) > LARGE_STEP_FRACTION * len(mass):
+            release_free_memory()
         with threads_for(len(targets) * k):
             # distances of the (k-1)-th, k-th and (k+1)-th neighbours only: h and the tie test need no others;
             # column c of ``last`` is the distance of neighbour number kq - ncol + c (0-based: kq - ncol + c)
@@ -196,8 +208,10 @@ class EntropySPH(HydroScheme):
             h[targets] = h_t
             res = sph_density(pos, vel, mass, h, targets, idx, ndim=self.ndim, box=self.frame_box,
                               periodic=self.periodic, kernel=self.params.kernel, n_cols=k)
+            n_th = np.ascontiguousarray(idx[:, k - 1]) if correct else None
+            del idx  # (n_targets, k) lists: freed before the tie search below allocates its own (peak memory)
         if correct:
-            hdot_knn = self._hdot(pos, vel, targets, col, idx, h, k)
+            hdot_knn = self._hdot(pos, vel, targets, col, n_th, h, k)
             hdot_assumed = h_t / self.ndim * res["div_v"]
             self._energy_terms = (np.asarray(targets, dtype=np.int64), res["drho_dh"], hdot_knn - hdot_assumed)
         rho = res["rho"]
@@ -208,11 +222,12 @@ class EntropySPH(HydroScheme):
         out["div_v"][targets] = res["div_v"]
         out["curl_v"][targets] = res["curl_v"]
 
-    def _hdot(self, pos, vel, targets, col, idx, h, k) -> np.ndarray:
-        """dh/dt of the nearest-neighbour h of ``targets``: the radial rate of the N-th neighbour, or of the right
-        member of the tied set where several particles share the N-th distance (:mod:`.hdot`).  ``col[j]``: the
-        distances of neighbour number j (0-based; j = k - 2, k - 1 and k where they exist)."""
-        n_th = np.ascontiguousarray(idx[:, k - 1])
+    def _hdot(self, pos, vel, targets, col, n_th, h, k) -> np.ndarray:
+        """dh/dt of the nearest-neighbour h of ``targets``: the radial rate of the N-th neighbour ``n_th`` (one
+        per target), or of the right member of the tied set where several particles share the N-th distance
+        (:mod:`.hdot`).  ``col[j]``: the distances of neighbour number j (0-based; j = k - 2, k - 1 and k where
+        they exist).  The tied targets' lists are searched in batches of :data:`TIE_BATCH` (on a lattice every
+        target is tied, and one list of all of them would set the run's peak memory)."""
         box = np.asarray(self.frame_box, dtype=np.float64) if self.periodic else np.zeros(3)
         with threads_for(len(targets)):
             hdot = nth_neighbour_rates(pos, vel, np.ascontiguousarray(targets, dtype=np.int64), n_th, box,
@@ -225,14 +240,18 @@ class EntropySPH(HydroScheme):
         if k in col:
             tied |= col[k] - h_t <= tol
         if np.any(tied):
-            tt = np.asarray(targets, dtype=np.int64)[tied]
+            where = np.flatnonzero(tied)
+            tt_all = np.asarray(targets, dtype=np.int64)[where]
             reach = h.copy()
-            reach[tt] *= 1.0 + 4.0 * TIE_TOLERANCE
-            with threads_for(len(tt) * k):
-                offsets, nb = neighbours_within(self._tree, reach, tt, symmetric=False)
-            rates, _ = tied_shell_rates(pos, vel, tt, offsets, nb, h, k, TIE_TOLERANCE, self.frame_box,
-                                        self.periodic)
-            hdot[tied] = rates
+            reach[tt_all] *= 1.0 + 4.0 * TIE_TOLERANCE
+            for b0 in range(0, len(tt_all), TIE_BATCH):
+                tt = tt_all[b0 : b0 + TIE_BATCH]
+                with threads_for(len(tt) * k):
+                    offsets, nb = neighbours_within(self._tree, reach, tt, symmetric=False)
+                    rates, _ = tied_shell_rates(pos, vel, tt, offsets, nb, h, k, TIE_TOLERANCE, self.frame_box,
+                                                self.periodic)
+                hdot[where[b0 : b0 + TIE_BATCH]] = rates
+                del offsets, nb
         return hdot
 
     def forces(self, pos, vel, mass, entropy, state: dict[str, np.ndarray], targets) -> dict[str, np.ndarray]:
@@ -251,6 +270,8 @@ class EntropySPH(HydroScheme):
             balsara = np.ones_like(rho)
         state["balsara"][:] = balsara
         self.last_neighbours = None  # the previous step's lists: freed before the new ones are built (peak memory)
+        if len(targets) > LARGE_STEP_FRACTION * len(h):
+            release_free_memory()
         with threads_for(len(targets) * self.params.n_ngb):
             offsets, nb = neighbours_within(self._tree, h, targets, symmetric=True)
             self.last_neighbours = (np.asarray(targets, dtype=np.int64), offsets, nb)
@@ -293,6 +314,10 @@ class EntropySPH(HydroScheme):
         t0 = _time.perf_counter()
         fpos, fvel, a = self._to_frame(gas.pos, vel, frame)
         self.build(fpos, active.size)
+        # the active gas in tree order: the searches take it so, and the force lists then need no reordering
+        # copy (peak memory); every result below is written by index, so the order changes nothing else
+        active = tree_ordered(self._tree, active)
+        self._before_density(gas, active)
         t1 = _time.perf_counter()
         self.density(fpos, fvel, gas.mass, active, gas.data)
         if a != 1.0:
@@ -322,6 +347,9 @@ class EntropySPH(HydroScheme):
         timers["tree"] += t1 - t0
         timers["density"] += t2 - t1
         timers["force"] += t3 - t2
+
+    def _before_density(self, gas, active) -> None:
+        """Hook before the density estimate of the ``active`` gas (in the order the step uses); nothing here."""
 
     def _after_density(self, gas, active, a, elapsed) -> None:
         """Hook between the density estimate of the ``active`` gas (h, rho, div v stored, comoving) and the

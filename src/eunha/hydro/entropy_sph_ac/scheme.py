@@ -99,8 +99,10 @@ class EntropySPHAC(EntropySPH):
         unset = np.isnan(gas.alpha_visc)
         if unset.any():
             gas.alpha_visc[unset] = self.alpha_max
-        self._div_old = gas.div_v[active].copy()  # the density loop overwrites div_v
         super().update(gas, vel, predicted, active, frame, elapsed, timers)
+
+    def _before_density(self, gas, active) -> None:
+        self._div_old = gas.div_v[active].copy()  # the density loop overwrites div_v
 
     def _after_density(self, gas, active, a, elapsed) -> None:
         """The viscosity switch of the active particles (module docstring, item 2), from the new div v."""
