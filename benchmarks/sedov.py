@@ -5,7 +5,7 @@
 
 Runs examples/sedov/sedov.yml (64^3 lattice, E = 1 in the 8 central particles, rho = 1, gamma = 5/3, to t = 0.1)
 in this process and prints wall time, steps, particle updates, updates per second (total and per core), peak
-memory (ru_maxrss), the density-peak radius error and the peak density, next to the SWIFT reference measured on
+memory (ru_maxrss at the end of the run, before the analysis imports scipy), the density-peak radius error and the peak density, next to the SWIFT reference measured on
 this machine kind (Gadget-2 SPH flavour, --limiter: 79 s on 2 threads, 149 s on 1, 777 steps, 16.9 million
 updates, 221 MiB, radius -2.4%, peak density 2.98).  The numba compilation of a cold cache is included in the wall
 time of a first run; run twice for a warm figure.
@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numba
 
-from eunha.analysis.sedov_check import sedov_metrics
 from eunha.config import load_parameters
 from eunha.simulation import Simulation
 
@@ -47,8 +46,10 @@ def main():
         t0 = time.perf_counter()
         summary = Simulation(params, Path(tmp)).run()
         wall = time.perf_counter() - t0
+        mem = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # the run's peak, before the analysis
+        from eunha.analysis.sedov_check import sedov_metrics  # (imports scipy.integrate: +38 MiB)
+
         m = sedov_metrics(summary.snapshots[-1], 1.0, 1.0, params.Hydro.gamma)
-    mem = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     up = summary.extra["particle_updates"]
     print(f"eunha Sedov {args.n}^3, {args.threads} threads, limiter {not args.no_limiter}, "
           f"individual steps {not args.global_step}")

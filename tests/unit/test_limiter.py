@@ -64,3 +64,20 @@ def test_limiter_rows_in_any_order_and_active_chains():
     capped, woken, allowed = _limit(act, rows, offsets, nb, time_bin, np.array([7, 9, 2]), 6)
     assert list(capped) == [3, 5, 2]  # 0: bin(2) + 2 = 3; 1: 3 + 2 = 5; 3: 2 (its neighbour 4 has 8)
     assert list(woken) == [4] and list(allowed) == [4]  # 4 (bin 8) listed by 3 (new bin 2): allowed 4
+
+
+def test_limiter_caps_reach_the_end_of_a_chain():
+    # active 0..3 in a chain 0-1-2-3 whose end neighbours an inactive particle of bin 0: the caps must reach
+    # every link (bins 8, 6, 4, 2), whatever order the lists come in (two in-order passes would stop early)
+    act = np.arange(4)
+    nb = np.array([0, 1, 1, 0, 2, 2, 1, 3, 3, 2, 4], dtype=np.int32)
+    offsets = np.array([0, 2, 5, 8, 11])
+    time_bin = np.array([9, 9, 9, 9, 0], dtype=np.int8)
+    for order in ([0, 1, 2, 3], [3, 2, 1, 0], [2, 0, 3, 1]):
+        perm = np.array(order)  # row r of the permuted lists holds particle perm[r]
+        counts = np.diff(offsets)[perm]
+        off = np.concatenate(([0], np.cumsum(counts)))
+        flat = np.concatenate([nb[offsets[i]:offsets[i + 1]] for i in perm])
+        rows = np.argsort(perm, kind="stable")
+        capped, woken, _ = _limit(act, rows, off, flat, time_bin, np.full(4, 9), 5)
+        assert list(capped) == [8, 6, 4, 2] and woken.size == 0

@@ -4,7 +4,8 @@ Neighbouring gas particles may differ by at most ``MAX_BIN_DIFFERENCE = 2`` step
 step length).  Two parts:
 
 1. an active particle's new bin is capped at ``min_j bin_j + 2`` over its neighbours (active ones with their
-   new bins, inactive ones with their current bins);
+   capped new bins, inactive ones with their current bins), to the unique largest bins that satisfy every
+   such constraint (:func:`limit_and_wake`);
 2. an *inactive* neighbour whose bin exceeds ``bin_i + 2`` of an active particle i is **woken up at once**: its
    current step is cut short so that it ends at the first tick after now that is a multiple of the allowed
    step ``2**(bin_i + 2)``, and its first half kick is corrected to the length of the step it actually takes
@@ -19,7 +20,9 @@ Neighbour relations come from the CSR lists of the active particles (the force l
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
+
+from ..parallel import threads_for
 
 __all__ = ["MAX_BIN_DIFFERENCE", "limit_and_wake", "wake_up", "restart_step_now"]
 
@@ -34,58 +37,51 @@ def _grow(a, n):
     return b
 
 
+@njit(cache=True, parallel=True)
+def _cap_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, cur, nxt, max_diff):
+    """One Jacobi pass of the cap: ``nxt[p] = min(cur[p], bin_j + max_diff)`` over the neighbours j of
+    ``act[p]`` (active ones with ``cur``, inactive ones with ``time_bin``); rows visited in storage order.
+    Returns the number of particles whose cap fell."""
+    nt = inv_rows.shape[0]
+    changed = 0
+    for t in prange(nt):
+        p = inv_rows[t]
+        i = act[p]
+        cap = cur[p]
+        for q in range(offsets[t], offsets[t + 1]):
+            j = nb_idx[q]
+            if j == i:
+                continue
+            sj = slot[j]
+            bj = cur[sj] if sj >= 0 else np.int64(time_bin[j])
+            if bj + max_diff < cap:
+                cap = bj + max_diff
+        nxt[p] = cap
+        if cap != cur[p]:
+            changed += 1
+    return changed
+
+
 @njit(cache=True)
-def limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slot, allowed):
-    """Both parts of the limiter over the force lists of the active particles ``act`` (ascending).
-
-    Row ``rows[p]`` of the CSR lists (``offsets``, ``nb_idx``) holds the neighbours of ``act[p]`` (the lists may
-    come in another order than ``act``); ``time_bin`` the current bins (read for inactive neighbours),
-    ``new_bin[p]`` the criterion bin of ``act[p]``.
-
-    1. Each active particle's new bin is capped at its neighbours' bins + ``max_diff`` (active neighbours with
-       their capped new bins), two passes in ascending order of ``act`` (Gauss-Seidel: a pass sees the caps of
-       the particles before it).
-    2. Each inactive neighbour j gets allowed(j) = min_i new_bin_i + max_diff over the active i that list it,
-       and is woken if ``time_bin[j] > allowed(j)``.
-
-    ``slot`` (N, int64, all -1) and ``allowed`` (N, int64, all 127) are scratch arrays that are restored before
-    returning, so a step costs in proportion to the lists, not to N.  Returns (capped new bins, woken particles
-    ascending, their allowed bins).
-    """
-    na = act.shape[0]
-    for p in range(na):
-        slot[act[p]] = p
-    out = new_bin.copy()
-    for _ in range(2):
-        for p in range(na):
-            i = act[p]
-            t = rows[p]
-            cap = out[p]
-            for q in range(offsets[t], offsets[t + 1]):
-                j = nb_idx[q]
-                if j == i:
-                    continue
-                sj = slot[j]
-                bj = out[sj] if sj >= 0 else np.int64(time_bin[j])
-                if bj + max_diff < cap:
-                    cap = bj + max_diff
-            out[p] = cap
+def _wake_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, out, max_diff, allowed):
+    """allowed(j) = min_i out_i + max_diff over the active i that list the inactive j; returns the woken
+    particles (ascending) and their allowed bins, and restores ``allowed``."""
     touched = np.empty(256, dtype=np.int64)
     nt = 0
-    for p in range(na):
-        b = out[p] + max_diff
-        t = rows[p]
+    for t in range(inv_rows.shape[0]):
+        b = out[inv_rows[t]] + max_diff
         for q in range(offsets[t], offsets[t + 1]):
             j = nb_idx[q]
             if slot[j] < 0 and b < allowed[j]:
                 if allowed[j] == 127:
                     if nt == touched.shape[0]:
-                        touched = _grow(touched, nt)
+                        grown = np.empty(2 * nt, dtype=np.int64)
+                        grown[:nt] = touched[:nt]
+                        touched = grown
                     touched[nt] = j
                     nt += 1
                 allowed[j] = b
     woken = np.empty(nt, dtype=np.int64)
-    wbin = np.empty(nt, dtype=np.int64)
     nw = 0
     for a in range(nt):
         j = touched[a]
@@ -93,13 +89,52 @@ def limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slot
             woken[nw] = j
             nw += 1
     woken = np.sort(woken[:nw])
+    wbin = np.empty(nw, dtype=np.int64)
     for a in range(nw):
         wbin[a] = allowed[woken[a]]
     for a in range(nt):
         allowed[touched[a]] = 127
-    for p in range(na):
-        slot[act[p]] = -1
-    return out, woken, wbin[:nw]
+    return woken, wbin
+
+
+def limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slot, allowed):
+    """Both parts of the limiter over the force lists of the active particles ``act`` (ascending).
+
+    Row ``rows[p]`` of the CSR lists (``offsets``, ``nb_idx``) holds the neighbours of ``act[p]`` (the lists may
+    come in another order than ``act``); ``time_bin`` the current bins (read for inactive neighbours),
+    ``new_bin[p]`` the criterion bin of ``act[p]``.
+
+    1. The active particles' new bins are capped to the largest bins that satisfy every constraint
+       ``bin_i <= bin_j + max_diff`` over the neighbour pairs (active neighbours with their capped bins,
+       inactive ones with their current bins) and ``bin_i <= new_bin_i``: Jacobi passes from ``new_bin`` until
+       nothing changes.  That solution is unique, so it depends neither on the order of the particles nor on
+       the number of threads (a fixed number of in-order passes would leave some chains of caps unfinished).
+    2. Each inactive neighbour j gets allowed(j) = min_i bin_i + max_diff over the active i that list it, and
+       is woken if ``time_bin[j] > allowed(j)``.
+
+    ``slot`` (N, int64, all -1) and ``allowed`` (N, int64, all 127) are scratch arrays that are restored before
+    returning, so a step costs in proportion to the lists, not to N.  Returns (capped new bins, woken particles
+    ascending, their allowed bins).
+    """
+    act = np.asarray(act, dtype=np.int64)
+    na = act.shape[0]
+    with threads_for(int(offsets[-1]) if offsets.shape[0] else 0):
+        return _limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slot, allowed, na)
+
+
+def _limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slot, allowed, na):
+    inv_rows = np.empty(na, dtype=np.int64)
+    inv_rows[np.asarray(rows, dtype=np.int64)] = np.arange(na, dtype=np.int64)
+    slot[act] = np.arange(na, dtype=np.int64)
+    try:
+        cur = np.asarray(new_bin, dtype=np.int64).copy()
+        nxt = np.empty_like(cur)
+        while _cap_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, cur, nxt, max_diff):
+            cur, nxt = nxt, cur
+        woken, wbin = _wake_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, nxt, max_diff, allowed)
+    finally:
+        slot[act] = -1
+    return nxt, woken, wbin
 
 
 def wake_up(idx, allowed_bin, ti_now, t_begin, dt_base, clock, pos, vel, acc, acc_hydro, integrated,

@@ -227,7 +227,7 @@ def _support_sq_slow(hi):
     return y
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def support_sq(h):
     """Squared pair thresholds: ``y_i`` = the smallest float64 with ``sqrt(y_i) >= h_i``.
 
@@ -238,38 +238,23 @@ def support_sq(h):
 
     For normal h, ``sqrt(fl(h^2)) == h`` and the floats whose square root rounds to h span less
     than two float spacings below ``fl(h^2)``, so y is ``fl(h^2)`` or one of the two floats below it
-    (chosen branch-free, previous floats from the bit pattern, which is monotone for positive
-    floats); anything else (tiny / huge / non-positive / non-finite h, or a failed check) goes
-    through :func:`_support_sq_slow`.  ``h <= 0`` gives 0 (only the particle itself), ``h = inf``
-    gives inf, NaN gives NaN.
+    (the previous floats by ``nextafter``); anything else (tiny / huge / non-positive / non-finite h,
+    or a failed check) goes through :func:`_support_sq_slow`.  ``h <= 0`` gives 0 (only the particle
+    itself), ``h = inf`` gives inf, NaN gives NaN.  One pass, parallel over the particles.
     """
     n = h.shape[0]
-    y0 = np.empty(n)
-    for i in range(n):
-        y0[i] = h[i] * h[i]
-    y1 = np.empty(n)
-    y2 = np.empty(n)
-    b0 = y0.view(np.int64)
-    b1 = y1.view(np.int64)
-    b2 = y2.view(np.int64)
-    for i in range(n):
-        b1[i] = b0[i] - 1
-        b2[i] = b0[i] - 2
     out = np.empty(n)
-    good = np.empty(n, dtype=np.bool_)
-    nbad = 0
-    for i in range(n):
+    for i in prange(n):
         hi = h[i]
-        s1 = np.sqrt(y1[i]) < hi
-        s2 = np.sqrt(y2[i]) < hi
-        out[i] = y0[i] if s1 else (y1[i] if s2 else y2[i])
-        ok = (hi > 1e-150) & (hi < 1e150) & (np.sqrt(y0[i]) >= hi) & (s1 | s2)
-        good[i] = ok
-        nbad += not ok
-    if nbad:
-        for i in range(n):
-            if not good[i]:
-                out[i] = _support_sq_slow(h[i])
+        y0 = hi * hi
+        y1 = np.nextafter(y0, -np.inf)
+        y2 = np.nextafter(y1, -np.inf)
+        s1 = np.sqrt(y1) < hi
+        s2 = np.sqrt(y2) < hi
+        if (hi > 1e-150) & (hi < 1e150) & (np.sqrt(y0) >= hi) & (s1 | s2):
+            out[i] = y0 if s1 else (y1 if s2 else y2)
+        else:
+            out[i] = _support_sq_slow(hi)
     return out
 
 
@@ -675,12 +660,16 @@ def neighbour_lists(
     if nt == 0:
         return np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.int32 if n < 2**31 else np.int64)
     symmetric = bool(symmetric)
-    h_tree = np.ascontiguousarray(h[tree.order])
     if symmetric:
+        h_tree = np.ascontiguousarray(h[tree.order])
+        h2_tree = support_sq(h_tree)
         hmax = node_hmax_kernel(
             h_tree, tree.node_first_child, tree.node_start, tree.node_count, tree.node_parent
         )
     else:
+        # a gather search reads only the targets' own thresholds: O(targets), not O(N)
+        h2_tree = np.zeros(n)
+        h2_tree[tgt] = support_sq(np.ascontiguousarray(h[tree.order[tgt]]))
         hmax = np.zeros(1)
     if targets is None:
         tcount = tree.node_count
@@ -718,7 +707,7 @@ def neighbour_lists(
     run = nw_chunks_parallel if parallel else nw_chunks_serial
     bc, be = node_boxes(tree)
     geo = (
-        support_sq(h_tree),
+        h2_tree,
         hmax,
         tree.pos,
         bc,
