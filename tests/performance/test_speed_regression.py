@@ -2,14 +2,15 @@
 a reference computation measured in the same process, must not fall below the ratio measured when the speed-ups
 of issue 16 landed.
 
-Timing tests are fragile on shared machines, so this one compares two timings taken side by side (the machine's
-speed cancels in the ratio), takes the best of several repeats of each, and fails only below
+Timing tests are fragile on shared machines, so this one compares two timings taken side by side and interleaved
+(the machine's speed cancels in the ratio), takes the best of several repeats of each, and fails only below
 ``FLOOR`` x the measured ratio.  The reference is ``scipy.spatial.cKDTree`` answering the same number of
 k = 48 nearest-neighbour queries on a lattice of the same size (independent of eunha's code).  Measured on the
-2-core development machine (2 threads, warm numba cache, best of 3): 0.85 at the commit that added this test,
-0.73 at commit bcd3683 (before the speed-ups of issue 16; they grow with N: 1.6x on the 64^3 benchmark,
-benchmarks/README.md).  The floor, 0.8 x 0.85 = 0.68, fails a loss of more than 20% (the spread of repeated
-measurements here was +-10%); it would not catch a slow return to the bcd3683 state at this small N.
+2-core development machine (2 threads, warm numba cache): 0.79, 0.80 and 0.82 in three runs of this test (the
+spread of repeated measurements is about +-5% interleaved, +-10% when the two timings were taken one after the
+other).  The floor, 0.8 x 0.80 = 0.64, fails a loss of more than 20%.  At this small N most steps have few
+active particles, so the per-step costs that do not scale with them weigh most; the speed-ups of issue 16 grow
+with N (benchmarks/README.md), and this test would not catch a slow return to the state of bcd3683.
 """
 
 import tempfile
@@ -24,7 +25,7 @@ from eunha.simulation import Simulation
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 #: measured ratio (eunha Sedov updates/s over cKDTree queries/s) and the fraction of it that must be kept
-MEASURED_RATIO = 0.85
+MEASURED_RATIO = 0.80
 FLOOR = 0.8
 REPEATS = 3
 #: a 32^3 lattice to t = 0.05: most steps have few active particles, so the per-step costs
@@ -61,10 +62,13 @@ def _reference_rate(n_queries: int) -> float:
 
 def test_sedov_updates_per_second_against_reference(capsys):
     with tempfile.TemporaryDirectory() as tmp:
-        _sedov_rate(Path(tmp) / "warm")  # numba compilation
-        runs = [_sedov_rate(Path(tmp) / f"r{i}") for i in range(REPEATS)]
-    eunha_rate = max(r for r, _ in runs)
-    ref_rate = max(_reference_rate(runs[0][1]) for _ in range(REPEATS))
+        _, updates = _sedov_rate(Path(tmp) / "warm")  # numba compilation
+        rates, refs = [], []
+        for i in range(REPEATS):  # interleaved, so that a change of the machine's load hits both alike
+            rates.append(_sedov_rate(Path(tmp) / f"r{i}")[0])
+            refs.append(_reference_rate(updates))
+    eunha_rate = max(rates)
+    ref_rate = max(refs)
     ratio = eunha_rate / ref_rate
     with capsys.disabled():
         print(f"\nSedov {SIDE}^3 to t = {T_END}: {eunha_rate:.3e} updates/s; cKDTree: {ref_rate:.3e} queries/s; ratio {ratio:.3f} "
