@@ -33,7 +33,7 @@ def test_woken_particle_gets_the_kick_of_the_shortened_step():
 
 
 def _limit(act, rows, offsets, nb, time_bin, new_bin, n):
-    slot, allowed = np.full(n, -1, dtype=np.int64), np.full(n, 127, dtype=np.int64)
+    slot, allowed = np.full(n, -1, dtype=np.int32), np.full(n, 127, dtype=np.int8)  # the dtypes of criteria.py
     out = limit_and_wake(act, rows, offsets, nb, time_bin, new_bin, 2, slot, allowed)
     assert np.all(slot == -1) and np.all(allowed == 127)  # the scratch arrays are restored
     return out

@@ -156,8 +156,8 @@ class TimeStepper:
         if targets.shape != act.shape or not np.array_equal(targets[rows], act):
             raise RuntimeError("internal: the limiter needs the neighbour lists of the active particles")
         if self._slot is None or self._slot.shape[0] != gas.n:
-            self._slot = np.full(gas.n, -1, dtype=np.int64)
-            self._allowed = np.full(gas.n, 127, dtype=np.int64)
+            self._slot = np.full(gas.n, -1, dtype=np.int32 if gas.n < 2**31 else np.int64)
+            self._allowed = np.full(gas.n, 127, dtype=np.int8)  # bins are < 64
         bins, woken, allowed = limit_and_wake(act, rows, offsets, nb, gas.time_bin, bins, MAX_BIN_DIFFERENCE,
                                               self._slot, self._allowed)
         if woken.size:

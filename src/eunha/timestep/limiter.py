@@ -112,7 +112,7 @@ def limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slot
     2. Each inactive neighbour j gets allowed(j) = min_i bin_i + max_diff over the active i that list it, and
        is woken if ``time_bin[j] > allowed(j)``.
 
-    ``slot`` (N, int64, all -1) and ``allowed`` (N, int64, all 127) are scratch arrays that are restored before
+    ``slot`` (N, int32 or int64, all -1) and ``allowed`` (N, int8, all 127) are scratch arrays that are restored before
     returning, so a step costs in proportion to the lists, not to N.  Returns (capped new bins, woken particles
     ascending, their allowed bins).
     """
@@ -125,7 +125,7 @@ def limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slot
 def _limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slot, allowed, na):
     inv_rows = np.empty(na, dtype=np.int64)
     inv_rows[np.asarray(rows, dtype=np.int64)] = np.arange(na, dtype=np.int64)
-    slot[act] = np.arange(na, dtype=np.int64)
+    slot[act] = np.arange(na, dtype=slot.dtype)
     try:
         cur = np.asarray(new_bin, dtype=np.int64).copy()
         nxt = np.empty_like(cur)

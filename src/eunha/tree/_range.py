@@ -666,6 +666,7 @@ def neighbour_lists(
         hmax = node_hmax_kernel(
             h_tree, tree.node_first_child, tree.node_start, tree.node_count, tree.node_parent
         )
+        del h_tree  # the walk needs only the squared thresholds (peak memory)
     else:
         # a gather search reads only the targets' own thresholds: O(targets), not O(N)
         h2_tree = np.zeros(n)
