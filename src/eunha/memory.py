@@ -7,8 +7,9 @@ per-step arrays of a few MiB (N-sized temporaries, neighbour lists) come from th
 returned: the resident size stays near the largest step's.  :func:`tune_allocator` fixes the threshold (which also
 disables the rise), so large arrays are always mapped and unmapped.
 
-Measured on the Sedov blast (64^3, 2 threads, first 143 steps): peak resident memory 496 -> 441 MiB and the
-resident size at the end 453 -> 381 MiB; the run time changes within the machine's noise (benchmarks/README.md).
+Measured on the Sedov blast (64^3, 2 threads, before the other memory savings of benchmarks/README.md): peak
+resident memory 567-576 MiB untuned, 525 MiB with the 4 MiB threshold at the same run time (within the machine's
+noise), 481 MiB with a 256 KiB threshold but 1.45x slower (page faults on every new array).
 ``EUNHA_MALLOC_TUNING=0`` leaves the allocator alone.
 """
 
