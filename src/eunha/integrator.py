@@ -95,7 +95,6 @@ def wrap_periodic(pos: np.ndarray, box: np.ndarray, ndim: int) -> None:
         _wrap_kernel(pos, np.asarray(box, dtype=np.float64), int(ndim))
 
 
-
 def _per_particle(f, n: int) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(np.asarray(f, dtype=np.float64), (n,)))
 

@@ -81,3 +81,15 @@ def test_limiter_caps_reach_the_end_of_a_chain():
         rows = np.argsort(perm, kind="stable")
         capped, woken, _ = _limit(act, rows, off, flat, time_bin, np.full(4, 9), 5)
         assert list(capped) == [8, 6, 4, 2] and woken.size == 0
+
+
+def test_limiter_wakes_many_neighbours():
+    # one active particle (new bin 0) listing 600 inactive ones of bin 5: all are woken with allowed bin 2
+    # (more than the wake pass's first buffer of 256, so its growth is exercised too)
+    n = 601
+    act, rows = np.array([0]), np.array([0])
+    nb = np.arange(n, dtype=np.int32)
+    offsets = np.array([0, n])
+    time_bin = np.full(n, 5, dtype=np.int8)
+    capped, woken, allowed = _limit(act, rows, offsets, nb, time_bin, np.array([0]), n)
+    assert capped[0] == 0 and woken.tolist() == list(range(1, n)) and np.all(allowed == 2)

@@ -31,11 +31,12 @@ def list_rows(targets: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """Rows of the particles ``idx`` in neighbour lists whose rows are ``targets`` (any order, no repeats):
     -1 where a particle has no row (:attr:`HydroScheme.last_neighbours`)."""
     idx = np.asarray(idx, dtype=np.int64)
+    if targets.size == 0:
+        return np.full(idx.shape, -1, dtype=np.int64)
     order = np.argsort(targets, kind="stable")
     srt = targets[order]
-    pos = np.minimum(np.searchsorted(srt, idx), max(srt.size - 1, 0))
-    found = (srt.size > 0) & (srt[pos] == idx) if srt.size else np.zeros(idx.shape, dtype=bool)
-    return np.where(found, order[pos] if srt.size else -1, -1)
+    pos = np.minimum(np.searchsorted(srt, idx), srt.size - 1)
+    return np.where(srt[pos] == idx, order[pos], -1)
 
 
 @dataclass(frozen=True)

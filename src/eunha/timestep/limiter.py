@@ -24,7 +24,7 @@ from numba import njit, prange
 
 from ..parallel import threads_for
 
-__all__ = ["MAX_BIN_DIFFERENCE", "limit_and_wake", "wake_up", "restart_step_now"]
+__all__ = ["MAX_BIN_DIFFERENCE", "limit_and_wake", "restart_step_now", "wake_up"]
 
 #: largest allowed difference of time bins between neighbours (factor 4 in step length)
 MAX_BIN_DIFFERENCE = 2
@@ -32,6 +32,7 @@ MAX_BIN_DIFFERENCE = 2
 
 @njit(cache=True)
 def _grow(a, n):
+    """``a`` with twice the room, its first ``n`` entries kept."""
     b = np.empty(2 * a.shape[0], dtype=a.dtype)
     b[:n] = a[:n]
     return b
@@ -75,9 +76,7 @@ def _wake_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, out, max_diff, al
             if slot[j] < 0 and b < allowed[j]:
                 if allowed[j] == 127:
                     if nt == touched.shape[0]:
-                        grown = np.empty(2 * nt, dtype=np.int64)
-                        grown[:nt] = touched[:nt]
-                        touched = grown
+                        touched = _grow(touched, nt)
                     touched[nt] = j
                     nt += 1
                 allowed[j] = b

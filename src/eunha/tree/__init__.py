@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._build import _as_box, build_tree_arrays, gather_rows, refit_bounds, wrap_positions
-from ._common import inverse_order, min_image
+from ._common import min_image, tree_targets
 from ._knn import knn_points_search, knn_search
 from ._range import NW_CHUNK_TARGETS, neighbour_lists, node_hmax
 
@@ -312,9 +312,8 @@ def tree_ordered(tree: Tree, targets) -> np.ndarray:
     lists without the copy into the callers' order (rows follow ``targets`` either way), and consecutive targets
     are neighbours in space (cache locality for the loops over the lists)."""
     targets = np.asarray(targets, dtype=np.int64).reshape(-1)
-    if targets.size == 0:
-        return targets
-    return targets[np.argsort(inverse_order(tree)[targets], kind="stable")]
+    _, rows = tree_targets(tree, targets)
+    return targets[rows]
 
 
 def neighbours_within(

@@ -50,15 +50,15 @@ import numpy as np
 from numba import njit, prange
 
 from ...config.schema import HydroSection
-from ...memory import release_free_memory
 from ...io.snapshot import SnapshotDataset
+from ...memory import release_free_memory
 from ...parallel import threads_for
 from ...particles import FieldSpec
 from ...tree import build_tree, knn, neighbours_within, refit_tree, tree_ordered
 from ..base import Frame, HydroScheme
 from .density import sph_density
-from .hdot import TIE_TOLERANCE, nth_neighbour_rates, tied_shell_rates
 from .forces import balsara_switch, sph_forces
+from .hdot import TIE_TOLERANCE, nth_neighbour_rates, tied_shell_rates
 
 __all__ = ["EntropySPH"]
 
