@@ -63,33 +63,48 @@ def _cap_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, cur, nxt, max_diff
     return changed
 
 
+@njit(cache=True, parallel=True)
+def _wake_counts(act, inv_rows, offsets, nb_idx, time_bin, slot, out, max_diff):
+    """Per row, the number of inactive neighbours j whose bin exceeds ``out_i + max_diff`` (the entries that can
+    wake a particle); one parallel pass, so that the serial pass below reads only the rows that have any."""
+    nt = inv_rows.shape[0]
+    cnt = np.zeros(nt, dtype=np.int64)
+    for t in prange(nt):
+        b = out[inv_rows[t]] + max_diff
+        c = 0
+        for q in range(offsets[t], offsets[t + 1]):
+            j = nb_idx[q]
+            if slot[j] < 0 and time_bin[j] > b:
+                c += 1
+        cnt[t] = c
+    return cnt
+
+
 @njit(cache=True)
-def _wake_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, out, max_diff, allowed):
+def _wake_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, out, max_diff, allowed, rows_with):
     """allowed(j) = min_i out_i + max_diff over the active i that list the inactive j; returns the woken
-    particles (ascending) and their allowed bins, and restores ``allowed``."""
+    particles (ascending) and their allowed bins, and restores ``allowed``.
+
+    Only the entries with ``time_bin[j] > out_i + max_diff`` are read (in the rows ``rows_with``, ascending):
+    j is woken if and only if it has such an entry, and the other entries of a woken j are larger than its
+    minimum, so the result is the minimum over all the active particles that list j."""
     touched = np.empty(256, dtype=np.int64)
     nt = 0
-    for t in range(inv_rows.shape[0]):
+    for r in range(rows_with.shape[0]):
+        t = rows_with[r]
         b = out[inv_rows[t]] + max_diff
         for q in range(offsets[t], offsets[t + 1]):
             j = nb_idx[q]
-            if slot[j] < 0 and b < allowed[j]:
+            if slot[j] < 0 and time_bin[j] > b and b < allowed[j]:
                 if allowed[j] == 127:
                     if nt == touched.shape[0]:
                         touched = _grow(touched, nt)
                     touched[nt] = j
                     nt += 1
                 allowed[j] = b
-    woken = np.empty(nt, dtype=np.int64)
-    nw = 0
+    woken = np.sort(touched[:nt])
+    wbin = np.empty(nt, dtype=np.int64)
     for a in range(nt):
-        j = touched[a]
-        if time_bin[j] > allowed[j]:
-            woken[nw] = j
-            nw += 1
-    woken = np.sort(woken[:nw])
-    wbin = np.empty(nw, dtype=np.int64)
-    for a in range(nw):
         wbin[a] = allowed[woken[a]]
     for a in range(nt):
         allowed[touched[a]] = 127
@@ -130,7 +145,9 @@ def _limit_and_wake(act, rows, offsets, nb_idx, time_bin, new_bin, max_diff, slo
         nxt = np.empty_like(cur)
         while _cap_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, cur, nxt, max_diff):
             cur, nxt = nxt, cur
-        woken, wbin = _wake_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, nxt, max_diff, allowed)
+        cnt = _wake_counts(act, inv_rows, offsets, nb_idx, time_bin, slot, nxt, max_diff)
+        rows_with = np.flatnonzero(cnt)
+        woken, wbin = _wake_pass(act, inv_rows, offsets, nb_idx, time_bin, slot, nxt, max_diff, allowed, rows_with)
     finally:
         slot[act] = -1
     return nxt, woken, wbin

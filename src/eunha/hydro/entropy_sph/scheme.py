@@ -85,6 +85,14 @@ TREE_REBUILD_FRACTION = 0.1
 #: active fraction of the gas above which a step returns the allocator's free memory to the system before its
 #: neighbour searches (:func:`eunha.memory.release_free_memory`): those steps set the run's peak memory
 LARGE_STEP_FRACTION = 0.25
+#: ... and at least this many active particles: below it the searches' lists are a few MB, and the trim (about
+#: 0.5 ms a call) would cost 3% of a small all-active run (McNally KH 128^2) for no memory gain
+LARGE_STEP_MIN = 65536
+
+
+def _large_step(n_targets: int, n_gas: int) -> bool:
+    """Whether a step's neighbour searches are large enough to trim the allocator before them."""
+    return n_targets > LARGE_STEP_FRACTION * n_gas and n_targets >= LARGE_STEP_MIN
 
 #: tied targets whose candidate lists the energy correction searches at once (:meth:`EntropySPH._hdot`): bounds
 #: the lists' memory (about 60 int32 entries per target in 3D) without changing any result.
@@ -195,7 +203,7 @@ class EntropySPH(HydroScheme):
         correct = self.params.energy_correction
         # the energy correction looks one neighbour further, to see a tie at the N-th distance
         kq = k + 1 if (correct and k < len(mass)) else k
-        if len(targets) > LARGE_STEP_FRACTION * len(mass):
+        if _large_step(len(targets), len(mass)):
             release_free_memory()
         with threads_for(len(targets) * k):
             # distances of the (k-1)-th, k-th and (k+1)-th neighbours only: h and the tie test need no others;
@@ -270,7 +278,7 @@ class EntropySPH(HydroScheme):
             balsara = np.ones_like(rho)
         state["balsara"][:] = balsara
         self.last_neighbours = None  # the previous step's lists: freed before the new ones are built (peak memory)
-        if len(targets) > LARGE_STEP_FRACTION * len(h):
+        if _large_step(len(targets), len(h)):
             release_free_memory()
         with threads_for(len(targets) * self.params.n_ngb):
             offsets, nb = neighbours_within(self._tree, h, targets, symmetric=True)
