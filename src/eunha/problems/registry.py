@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 
-from . import (cosmological, file, glass, gresho, kelvin_helmholtz, plummer, riemann, sedov, single_population,
-               two_body, uniform_box, zeldovich)
+from . import (cosmological, disc_galaxy, file, glass, gresho, kelvin_helmholtz, plummer, riemann, sedov,
+               single_population, two_body, uniform_box, zeldovich)
 from .base import Problem
 
 __all__ = ["BUILTIN", "PROBLEMS", "get_problem", "register_problem", "unregister_problem", "problem_view"]
@@ -30,6 +30,7 @@ BUILTIN: tuple[Problem, ...] = (
     single_population.PROBLEM,
     gresho.PROBLEM,
     kelvin_helmholtz.PROBLEM,
+    disc_galaxy.PROBLEM,
 )
 
 #: every known problem by its InitialConditions.type
