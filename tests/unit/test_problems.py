@@ -24,7 +24,7 @@ from eunha.config.section import _Section
 from eunha.problems import BUILTIN, PROBLEMS, Problem, register_problem, unregister_problem
 
 BUILTIN_TYPES = ["riemann", "sedov", "plummer", "two_body", "file", "cosmological", "zeldovich", "glass",
-                 "uniform_box", "single_population", "gresho", "kelvin_helmholtz"]
+                 "uniform_box", "single_population", "gresho", "kelvin_helmholtz", "disc_galaxy"]
 
 
 def _union_types() -> list[str]:
