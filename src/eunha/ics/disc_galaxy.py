@@ -163,6 +163,13 @@ def _external_field(potentials, r, z, G):
     return g_r, g_z
 
 
+def _cumulative_z(f, z):
+    """``int_0^z f dz'`` along the last axis of ``f`` (rows over radius) by the trapezoidal rule on the grid ``z``."""
+    out = np.zeros_like(f)
+    out[:, 1:] = np.cumsum(0.5 * (f[:, 1:] + f[:, :-1]) * np.diff(z)[None, :], axis=1)
+    return out
+
+
 @dataclass
 class DiscModel:
     """The model's parameters in internal units.
@@ -282,13 +289,10 @@ def gas_vertical_structure(model: DiscModel, r, z, *, tol=1e-10, max_iter=500):
     sig_s = model.surface_density(r, model.m_star)[:, None]
     sig_g = model.surface_density(r, model.m_gas)
     _, g_ext = _external_field(model.potentials, r, z, G)
-    dz = np.diff(z)
     star_term = 2.0 * math.pi * G * sig_s * np.tanh(z[None, :] / model.z0)
 
     def cumtrapz(f):
-        out = np.zeros_like(f)
-        out[:, 1:] = np.cumsum(0.5 * (f[:, 1:] + f[:, :-1]) * dz[None, :], axis=1)
-        return out
+        return _cumulative_z(f, z)
 
     def normalise(rho):
         col = 2.0 * cumtrapz(rho)[:, -1]
@@ -317,16 +321,13 @@ def stellar_vertical_dispersion(model: DiscModel, r, z, rho_gas):
     r = np.asarray(r, dtype=np.float64)
     z = np.asarray(z, dtype=np.float64)
     G = model.G
-    dz = np.diff(z)
-    col = np.zeros_like(rho_gas)
-    col[:, 1:] = 2.0 * np.cumsum(0.5 * (rho_gas[:, 1:] + rho_gas[:, :-1]) * dz[None, :], axis=1)
+    col = 2.0 * _cumulative_z(rho_gas, z)
     _, g_ext = _external_field(model.potentials, r, z, G)
     sig_s = model.surface_density(r, model.m_star)[:, None]
     g = 2.0 * math.pi * G * (sig_s * np.tanh(z[None, :] / model.z0) + col) + g_ext
     prof = np.cosh(z / model.z0) ** -2.0
     f = prof[None, :] * g
-    upper = np.zeros_like(f)
-    upper[:, :-1] = np.cumsum((0.5 * (f[:, 1:] + f[:, :-1]) * dz[None, :])[:, ::-1], axis=1)[:, ::-1]
+    upper = _cumulative_z(f[:, ::-1], -z[::-1])[:, ::-1]  # int_z^zmax, summed from the top (no cancellation)
     return upper / prof[None, :]
 
 
@@ -395,8 +396,7 @@ def realise_disc(model: DiscModel, n_star: int, n_gas: int, seed: int, sampling:
     u = _deviates(n_gas, 3, seed + 1, sampling)
     r = sample_exponential_radii(u[:, 0], model.r_d, model.r_max)
     phi = 2.0 * math.pi * u[:, 1]
-    cum = np.zeros_like(rho)
-    cum[:, 1:] = np.cumsum(0.5 * (rho[:, 1:] + rho[:, :-1]) * np.diff(zg)[None, :], axis=1)
+    cum = _cumulative_z(rho, zg)
     cum /= cum[:, -1:]
     s = 2.0 * u[:, 2] - 1.0
     a = np.abs(s)
