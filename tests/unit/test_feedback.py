@@ -326,3 +326,28 @@ def test_explosion_ages_follow_the_remaining_sn_fraction(tmp_path, monkeypatch):
         assert d < 1.63 / np.sqrt(members.size), (dt_myr, d)
         # no explosion before the first SN II, all by the last
         assert age.min() >= pop.t_first_Myr(z) - 1e-9 and age.max() <= t_last + dt_myr + 1e-9
+
+
+def test_stars_older_than_their_last_sn_never_explode(tmp_path, monkeypatch):
+    """An initial star older than its last SN II progenitor (the disc_galaxy problem's 5 Gyr old disc) has nothing
+    left: P_SN = 0 at its first step, no energy is released, and it is marked done (no more 1 Myr step limit)."""
+    sim = Simulation(_params(), tmp_path)
+    model = _feedback(sim)
+    n = 64
+    fields = merge_fields(ParticleSet.empty("stars", 0).fields, STAR_FIELDS + (SN_STATE,))
+    stars = ParticleSet.empty("stars", n, fields)
+    stars.set("ids", np.arange(1, n + 1))
+    stars.set("metallicity", 0.02)
+    stars.set("initial_mass", 1.0e-4)
+    stars.set("mass", 1.0e-4)
+    stars.set("birth_time", -5000.0 * model.myr)
+    stars.ti_end[:] = 1000
+    calls = []
+    monkeypatch.setattr(model, "_distribute", lambda *a: calls.append(a))
+    ctx = StepContext({"stars": stars, "gas": sim.particles["gas"]},
+                      {"stars": np.arange(n), "gas": np.zeros(0, np.int64)},
+                      {"stars": np.full(n, 0.5 * model.myr)}, 0.5 * model.myr, 1.0, 0.0, 1)
+    model.apply(ctx)
+    assert not calls
+    assert np.all(stars.sn_done == 1)
+    assert np.all(np.isinf(model.timestep(stars, np.arange(n), 1.0)))

@@ -182,7 +182,9 @@ class Okamoto08Feedback(FeedbackModel):
         n_begin = self.budget(age_begin, Z, m0)[0]
         n_end = self.budget(age_end, Z, m0)[0]
         with np.errstate(invalid="ignore", divide="ignore"):
-            p = np.where(n_begin > 0, (n_begin - n_end) / n_begin, 1.0)  # eq. 33
+            # eq. 33; a star with nothing left to explode at the start of its step (an initial star older than
+            # its last SN II progenitor) has P = 0: stars born in the run reach n = 0 only by exploding
+            p = np.where(n_begin > 0, (n_begin - n_end) / n_begin, 0.0)
         draw = uniforms(stars.ids[idx], stars.ti_end[idx], self.key)
         boom = draw < p
         stars.sn_done[idx[n_begin <= 0]] = 1
