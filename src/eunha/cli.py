@@ -9,6 +9,13 @@
                                              glass pre-initial conditions (eunha.ics.glass)
     eunha analyse power SNAPSHOT [--grid N] [--assignment cic|tsc] [--species all,dm,gas] [--plot PNG]
                                              matter power spectra of a snapshot (eunha.analysis.power_command)
+    eunha analyse ks SNAPSHOT [--patch-kpc 0.75] [--annuli-kpc E ... | --annulus-width 0.5] [--age-Myr 20]
+                     [--sfr-from stars|gas] [--centre auto|com|X Y Z] [--align] [--plot PNG] [--output TXT]
+    eunha analyse phase SNAPSHOT [--bins N] [--mu MU] [--plot PNG] [--output TXT]
+    eunha analyse map SNAPSHOT [--quantity surface_density|temperature] [--projection face-on|edge-on|both]
+                      [--width-kpc 30] [--pixels 256] [--species gas|stars] [--plot PNG] [--output NPZ|TXT]
+                                             disc-galaxy Kennicutt-Schmidt relation, n_H-T diagram, SPH maps
+                                             (eunha.analysis.disc_command)
     eunha cooling rates --nH N --T T --redshift z [--Z Z] [--shielded | --exposed] [--json]
     eunha cooling plot --output PNG [--redshift z --nH N --Z Z]
                                              CLOUDY cooling-table tools (eunha.cooling.commands)
@@ -68,6 +75,15 @@ def _parser() -> argparse.ArgumentParser:
     pw = an_sub.add_parser("power", help="matter power spectra P(k) of a snapshot")
     add_power_arguments(pw)
     pw.add_argument("--debug", action="store_true", help="show Python tracebacks")
+    from .analysis.disc_command import add_ks_arguments, add_map_arguments, add_phase_arguments
+
+    for name, add, text in (("ks", add_ks_arguments, "Kennicutt-Schmidt relation of a disc snapshot (face-on "
+                             "patches and annuli)"),
+                            ("phase", add_phase_arguments, "mass-weighted n_H-T phase diagram of the gas"),
+                            ("map", add_map_arguments, "face-on / edge-on SPH-kernel projected maps")):
+        sp = an_sub.add_parser(name, help=text)
+        add(sp)
+        sp.add_argument("--debug", action="store_true", help="show Python tracebacks")
 
     from .cooling.commands import add_cooling_arguments, add_data_arguments
 
@@ -130,12 +146,16 @@ def main(argv: list[str] | None = None) -> int:
 
         return _tool(args, glass_command)
     if args.command == "analyse":
-        if args.analysis != "power":
-            print("eunha analyse: use 'eunha analyse power SNAPSHOT'", file=sys.stderr)
-            return EXIT_USAGE
-        from .analysis.power_command import power_command
+        if args.analysis == "power":
+            from .analysis.power_command import power_command
 
-        return _tool(args, power_command)
+            return _tool(args, power_command)
+        if args.analysis in ("ks", "phase", "map"):
+            from .analysis import disc_command
+
+            return _tool(args, getattr(disc_command, f"{args.analysis}_command"))
+        print("eunha analyse: use 'eunha analyse power|ks|phase|map SNAPSHOT'", file=sys.stderr)
+        return EXIT_USAGE
     if args.command in ("cooling", "data"):
         from .cooling.commands import cooling_command, data_command
 
