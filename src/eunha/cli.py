@@ -77,8 +77,8 @@ def _parser() -> argparse.ArgumentParser:
     pw.add_argument("--debug", action="store_true", help="show Python tracebacks")
     from .analysis.disc_command import add_ks_arguments, add_map_arguments, add_phase_arguments
 
-    for name, add, text in (("ks", add_ks_arguments, "Kennicutt-Schmidt relation of a disc snapshot (face-on "
-                             "patches and annuli)"),
+    for name, add, text in (("ks", add_ks_arguments, ("Kennicutt-Schmidt relation of a disc snapshot "
+                                                      "(face-on patches and annuli)")),
                             ("phase", add_phase_arguments, "mass-weighted n_H-T phase diagram of the gas"),
                             ("map", add_map_arguments, "face-on / edge-on SPH-kernel projected maps")):
         sp = an_sub.add_parser(name, help=text)

@@ -5,7 +5,6 @@ diagram's mass and T(u), and the three ``eunha analyse`` commands on a real run'
 (figures and tables written and parsed; one-line errors naming the file)."""
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -302,7 +301,7 @@ def real_snapshot(tmp_path_factory):
                "InitialConditions:particles=2000", "-P", "TimeIntegration:time_end=0.001", "-P", "Output:times=[0.001]",
                "--output-dir", str(out), "--quiet"])
     assert rc == 0
-    return sorted(out.glob("snapshot_*.hdf5"))[-1]
+    return max(out.glob("snapshot_*.hdf5"))
 
 
 def test_cli_commands_on_a_real_run(real_snapshot, tmp_path, capsys):

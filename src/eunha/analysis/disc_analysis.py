@@ -159,7 +159,7 @@ def patch_edges(patch: float, half_width: float) -> np.ndarray:
     n = ceil(half_width / p))."""
     if not patch > 0 or not half_width > 0:
         raise ValueError(f"patch size ({patch}) and half width ({half_width}) must be positive")
-    n = int(math.ceil(half_width / patch * (1.0 - 1e-12)))
+    n = math.ceil(half_width / patch * (1.0 - 1e-12))
     return np.arange(-n, n + 1, dtype=np.float64) * patch
 
 
@@ -321,15 +321,15 @@ def _deposit(x, y, h, w, x0, y0, dx, dy, nx, ny, table, big):
     for p in range(x.shape[0]):
         fx = (x[p] - x0) / dx
         fy = (y[p] - y0) / dy
-        hp = h[p] if h[p] > 0.0 else 0.0
+        hp = max(h[p], 0.0)
         rx = hp / dx
         ry = hp / dy
         if fx + rx < -0.5 or fy + ry < -0.5 or fx - rx > nx + 0.5 or fy - ry > ny + 0.5:
             continue
-        i_lo = int(math.ceil(fx - rx - 0.5))
-        i_hi = int(math.floor(fx + rx - 0.5))
-        j_lo = int(math.ceil(fy - ry - 0.5))
-        j_hi = int(math.floor(fy + ry - 0.5))
+        i_lo = int(math.ceil(fx - rx - 0.5))  # noqa: RUF046 (numba)
+        i_hi = int(math.floor(fx + rx - 0.5))  # noqa: RUF046 (numba)
+        j_lo = int(math.ceil(fy - ry - 0.5))  # noqa: RUF046 (numba)
+        j_hi = int(math.floor(fy + ry - 0.5))  # noqa: RUF046 (numba)
         total = 0.0
         if rx > big and ry > big:
             # wide footprint: the pixel sum is the integral, (h^2 / (dx dy)) int g 2 pi q dq, to < 1e-6
@@ -349,8 +349,8 @@ def _deposit(x, y, h, w, x0, y0, dx, dy, nx, ny, table, big):
                         total += table[it] * (1.0 - f) + table[it + 1] * f
         if not total > 0.0:
             # no pixel centre inside the kernel: everything into the pixel holding the particle
-            i = int(math.floor(fx))
-            j = int(math.floor(fy))
+            i = int(math.floor(fx))  # noqa: RUF046 (numba)
+            j = int(math.floor(fy))  # noqa: RUF046 (numba)
             if 0 <= i < nx and 0 <= j < ny:
                 for k in range(nk):
                     out[k, i, j] += w[k, p] * inv_area

@@ -59,7 +59,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..constants import HUBBLE_100_PER_S, KPC_CM, PARSEC_CM, SOLAR_MASS_G, YEAR_S
+from ..constants import HUBBLE_100_PER_S, KPC_CM, SOLAR_MASS_G, YEAR_S
 from . import disc_analysis as da
 
 __all__ = [
@@ -489,7 +489,7 @@ def ks_measure(snap: DiscSnapshot, patch_kpc=0.75, annuli_kpc=None, annulus_widt
     else:
         if not annulus_width > 0:
             raise ValueError(f"--annulus-width must be positive, got {annulus_width}")
-        n = max(int(math.ceil(radius_kpc / annulus_width - 1e-9)), 1)
+        n = max(math.ceil(radius_kpc / annulus_width - 1e-9), 1)
         a_edges = np.arange(n + 1) * annulus_width
     Rg, Rs = np.hypot(xg[:, 0], xg[:, 1]), np.hypot(xs[:, 0], xs[:, 1])
     ag = da.annulus_sums(Rg, np.stack([mg, np.ones_like(mg)]), a_edges)
@@ -530,13 +530,13 @@ def format_ks_table(res: dict, source: str, snap: DiscSnapshot) -> str:
         f"{c[2]:.5f} kpc; patches {s['patch_kpc']:g} kpc square within |x|,|y| <= {s['radius_kpc']:g} kpc; "
         + (f"|z| < {s['height_kpc']:g} kpc" if s["height_kpc"] is not None else "all heights"),
         f"# Sigma_SFR from {sfr}",
-        "# Kennicutt (1998): Sigma_SFR = 2.5e-4 Sigma_gas^1.4; offset_K98_dex = log10(Sigma_SFR / K98) (nan where "
-        "Sigma_SFR = 0)",
+        ("# Kennicutt (1998): Sigma_SFR = 2.5e-4 Sigma_gas^1.4; offset_K98_dex = log10(Sigma_SFR / K98) (nan "
+         "where Sigma_SFR = 0)"),
         f"# fits: least squares in log-log over Sigma_SFR > 0 and Sigma_gas > {s['gas_threshold']:g} Msun pc^-2",
         _fit_line("patches", res["fit_patches"]),
         _fit_line("annuli", res["fit_annuli"]),
-        "# kind: patch (x, y = its centre, R = nan) or annulus (R_in, R_out; x, y = nan); N_sf: young stars or "
-        "gas with SFR > 0",
+        ("# kind: patch (x, y = its centre, R = nan) or annulus (R_in, R_out; x, y = nan); N_sf: young stars "
+         "or gas with SFR > 0"),
         "# " + " ".join(KS_COLUMNS),
     ]
     for kind, d in (("patch", res["patches"]), ("annulus", res["annuli"])):
@@ -681,8 +681,8 @@ def format_phase_table(res: dict, source: str, snap: DiscSnapshot) -> str:
     H, xe, ye = res["H"], res["nH_edges"], res["T_edges"]
     lines = [f"# n_H-T phase diagram of {source} (t = {snap.time:.6g} internal, z = {snap.redshift:.4g})",
              f"# {res['source']}; n_H = X rho / m_H",
-             f"# gas mass {res['mass_total']:.6e} Msun, in the bins {res['mass_binned']:.6e} Msun; "
-             f"{H.shape[0]} x {H.shape[1]} bins of {xe[1] - xe[0]:.4g} x {ye[1] - ye[0]:.4g} dex",
+             (f"# gas mass {res['mass_total']:.6e} Msun, in the bins {res['mass_binned']:.6e} Msun; "
+              f"{H.shape[0]} x {H.shape[1]} bins of {xe[1] - xe[0]:.4g} x {ye[1] - ye[0]:.4g} dex"),
              f"# {res['teq_note']}" if res["teq_note"] else "# no T_eq curve (--no-equilibrium)"]
     for x, roots, exposed in res["teq"]:
         lines.append(f"# T_eq log_nH {x:.4f} {'exposed' if exposed else 'shielded'} log_T "
@@ -842,8 +842,8 @@ def _write_map(path, res, source) -> None:
                 tmp.unlink()
         return
     lines = [f"# {res['quantity']} map of {res['species']} [{res['unit']}] from {source}",
-             f"# {res['pixels']} x {res['pixels']} pixels over {res['width_kpc']:g} kpc, centre "
-             f"{' '.join(f'{v:.5f}' for v in res['centre'])} kpc; SPH cubic-spline projection ({res['h_note']})",
+             (f"# {res['pixels']} x {res['pixels']} pixels over {res['width_kpc']:g} kpc, centre "
+              f"{' '.join(f'{v:.5f}' for v in res['centre'])} kpc; SPH cubic-spline projection ({res['h_note']})"),
              "# each block: row j = second axis (y face-on, z edge-on) from -width/2 up, column i = x; nan: no gas"]
     if res["t_source"]:
         lines.append(f"# {res['t_source']}; T = sum(m T W) / sum(m W)")
@@ -885,7 +885,7 @@ def map_command(args: argparse.Namespace) -> int:
     for v, m in res["maps"].items():
         good = m[np.isfinite(m)]
         print(f"{res['species']} {res['quantity']} {v}: {m.shape[0]}x{m.shape[1]} pixels, "
-              f"{'min %.4g max %.4g' % (good.min(), good.max()) if good.size else 'empty'} {res['unit']}; "
+              f"{f'min {good.min():.4g} max {good.max():.4g}' if good.size else 'empty'} {res['unit']}; "
               f"mass in map {res['mass_in_map'][v]:.6e} of {res['mass_total']:.6e} Msun")
     if args.output:
         _write_map(args.output, res, args.snapshot)
