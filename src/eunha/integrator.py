@@ -99,6 +99,22 @@ def _per_particle(f, n: int) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(np.asarray(f, dtype=np.float64), (n,)))
 
 
+def _limit_decrease(var, rate, act, dt) -> None:
+    """Clamp ``rate`` of the active particles so that a half kick of ``dt`` lowers ``var`` by at most half:
+    rate >= -var / (2 dt) (GADGET-2's and SWIFT's rule against an overshoot of the entropy or energy).
+
+    It acts where a rate computed before cooling lowered ``var`` (or one from the energy correction of
+    entropy SPH at a sudden change of the N-th neighbour) would take ``var`` through zero within the step: dense
+    gas at 1e4 K cooling within one step, as in the disc galaxy.  The clamped rate is stored, so the kick, the
+    predictions and wake-ups of the step use the same one.  Where it does not act nothing changes (bitwise)."""
+    dt = np.broadcast_to(np.asarray(dt, dtype=np.float64), act.shape)
+    r, v = rate[act], var[act]
+    low = (dt > 0) & (r * dt < -0.5 * v)
+    if low.any():
+        rows = act[low]
+        rate[rows] = -0.5 * v[low] / dt[low]
+
+
 class Integrator:
     """Drifts, kicks and predictions of every particle of a run.
 
@@ -169,7 +185,10 @@ class Integrator:
         if not pairs:
             return {}
         dt = self.clock.physical_time(self.t_mid(ps), t)
-        return {var: ps.data[var] + ps.data[rate] * dt for var, rate in pairs}
+        out = {var: ps.data[var] + ps.data[rate] * dt for var, rate in pairs}
+        for var in self.hydro.POSITIVE:  # at most halved by a prediction (see kick)
+            np.maximum(out[var], 0.5 * ps.data[var], out=out[var])
+        return out
 
     def elapsed_since_begin(self, ps: ParticleSet, t: float) -> np.ndarray:
         """Physical time from the start of each particle's step (its last force computation) to ``t``."""
@@ -199,8 +218,11 @@ class Integrator:
             with threads_for(act.size):
                 _kick_kernel(ps.vel, ps.acc, fg, acc_h, fh, np.ascontiguousarray(act, dtype=np.int64))
             if pairs:
+                dt_phys = self.clock.physical_time(t0, t1)
                 for var, rate in pairs:
-                    ps.data[var][act] += ps.data[rate][act] * self.clock.physical_time(t0, t1)
+                    if var in self.hydro.POSITIVE:
+                        _limit_decrease(ps.data[var], ps.data[rate], act, dt_phys)
+                    ps.data[var][act] += ps.data[rate][act] * dt_phys
 
     # -- the long-range step of TreePM ---------------------------------------------------------------------
     def pm_mid(self) -> float:

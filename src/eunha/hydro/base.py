@@ -59,11 +59,15 @@ class HydroScheme:
     ----------------
     FIELDS : gas fields the scheme adds to :data:`eunha.particles.REGISTRY` (its variable, rates, auxiliaries).
     INTEGRATED : (variable, rate) pairs the integrator kicks and predicts with physical time.
+    POSITIVE : the INTEGRATED variables that a kick or a prediction may lower by at most half.
     FINITE : fields checked for NaN / inf on the active gas after each force computation.
     """
 
     FIELDS: ClassVar[tuple[FieldSpec, ...]] = ()
     INTEGRATED: ClassVar[tuple[tuple[str, str], ...]] = ()
+    #: INTEGRATED variables that must stay positive (entropy, energy): a half kick lowers one by at most half
+    #: (its rate is clamped, :func:`eunha.integrator._limit_decrease`) and a prediction by at most half
+    POSITIVE: ClassVar[tuple[str, ...]] = ()
     FINITE: ClassVar[tuple[str, ...]] = ("acc_hydro", "rho", "h")
 
     #: the force neighbour lists of the last :meth:`update` (targets, offsets, flat indices): the time-step

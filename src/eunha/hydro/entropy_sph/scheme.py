@@ -126,6 +126,7 @@ class EntropySPH(HydroScheme):
                   "A depends on the density the new mass gives), NaN if none", default=np.nan),
     )
     INTEGRATED = (("entropy", "dentropy_dt"),)
+    POSITIVE = ("entropy",)
     FINITE = ("acc", "acc_hydro", "dentropy_dt", "rho", "h")
 
     def __init__(self, params: HydroSection, ndim: int, box, periodic: bool, leaf_size: int = 8):
