@@ -430,7 +430,13 @@ class EntropySPH(HydroScheme):
 
     def _impose_held_energy(self, gas, active, entropy_pred, a) -> None:
         """A from the held u and the new density for active particles after a mass change (the half-step A is
-        shifted with the predicted one, so the kicks go on from it)."""
+        shifted with the predicted one, so the kicks go on from it).
+
+        The shifted half-step value is target - (the first half kick's increment), and the second half kick adds
+        the new rate's: A(t_end) = target + (rate_new - rate_old) dt / 2.  After a feedback event the old rate
+        is that of the particle's pre-explosion state and the two can differ by more than the target (measured
+        in the disc galaxy: A(t_end) < 0 and NaN from the cooling), so the shifted value is kept at or above
+        half the target: A(t_end) >= target / 2 for any new rate >= 0 (negative ones are clamped by the kick)."""
         hold = gas.u_hold[active]
         now = np.isfinite(hold)
         if not now.any():
@@ -438,7 +444,7 @@ class EntropySPH(HydroScheme):
         sel = active[now]
         g = self.gamma
         target = (g - 1.0) * hold[now] / (gas.rho[sel] / a**3) ** (g - 1.0)
-        gas.entropy[sel] += target - entropy_pred[sel]
+        gas.entropy[sel] = np.maximum(gas.entropy[sel] + (target - entropy_pred[sel]), 0.5 * target)
         entropy_pred[sel] = target
         gas.u_hold[sel] = np.nan
 
