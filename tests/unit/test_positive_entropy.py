@@ -57,3 +57,25 @@ def test_predictions_are_floored_at_half_the_half_step_value(tmp_path):
     np.testing.assert_array_equal(pred, 0.5 * A)
     gas.dentropy_dt[:] = 0.0
     assert np.array_equal(sim.integrator.predict_variables(gas, t_end)["entropy"], A)
+
+
+def test_the_held_energy_shift_keeps_the_half_step_entropy_above_half_the_target(tmp_path):
+    """After a mass change (feedback) u is held and A set from it at the next density estimate, with the half-step
+    A shifted by (target - predicted): A(t_end) = target + (rate_new - rate_old) dt / 2.  A first half kick from a
+    stale rate larger than the target would leave a negative half-step A; it is kept at >= target / 2."""
+    sim = _sim(tmp_path)
+    gas = sim.particles["gas"]
+    g = sim.hydro.gamma
+    act = np.arange(gas.n, dtype=np.int64)
+    u = sim.hydro.physical_internal_energy(gas, act)
+    target = (g - 1.0) * u / gas.rho ** (g - 1.0)
+    gas.u_hold[:] = u
+    A_half = gas.entropy.copy()
+    pred = A_half.copy()
+    big = act[::2]
+    pred[big] += 10.0 * target[big]   # the first half kick added ten times the target
+    pred[1::2] += 0.1 * target[1::2]  # an ordinary step
+    sim.hydro._impose_held_energy(gas, act, pred.copy(), 1.0)
+    np.testing.assert_array_equal(gas.entropy[big], 0.5 * target[big])
+    np.testing.assert_array_equal(gas.entropy[1::2], A_half[1::2] + (target[1::2] - pred[1::2]))
+    assert np.all(np.isnan(gas.u_hold))
