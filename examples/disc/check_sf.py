@@ -86,6 +86,7 @@ def main(argv=None) -> int:
 
     # star formation history (sfr.txt: cumulative M_formed, the gas's instantaneous SFR)
     log = np.loadtxt(out / "sfr.txt", comments="#", ndmin=2)
+    log = log[log[:, 1] <= snap.time * (1 + 1e-12)]  # up to the snapshot measured
     t_log = log[:, 1] * snap.t_s / (1e6 * 3.15576e7)
     m_formed, sfr_inst = log[:, 4], log[:, 3]
     gas_now = float(snap.gas["mass"].sum())

@@ -500,7 +500,20 @@ def ks_measure(snap: DiscSnapshot, patch_kpc=0.75, annuli_kpc=None, annulus_widt
         d["Sigma_gas"] = d["M_gas"] / (d["area"] * pc2_per_kpc2)
         d["Sigma_SFR"] = d["SFR"] / d["area"]
         d["offset_dex"] = da.ks_offset_dex(d["Sigma_gas"], d["Sigma_SFR"])
-    return {"patches": patches, "annuli": annuli, "centre": c, "rotation": R,
+    # patch means in 0.2 dex bins of Sigma_gas, zeros included: with few young star particles per patch single
+    # patches scatter between 0 and one particle's Sigma_SFR, and only their mean measures the relation
+    pg, ps_ = patches["Sigma_gas"], patches["Sigma_SFR"]
+    bins = {"Sigma_gas": [], "Sigma_SFR": [], "N": []}
+    if pg.size:
+        lo = math.floor(np.log10(pg.min()) * 5) / 5
+        for a0 in np.arange(lo, np.log10(pg.max()) + 0.2, 0.2):
+            m = (pg >= 10**a0) & (pg < 10 ** (a0 + 0.2))
+            if m.any():
+                bins["Sigma_gas"].append(float(pg[m].mean()))
+                bins["Sigma_SFR"].append(float(ps_[m].mean()))
+                bins["N"].append(int(m.sum()))
+    patch_bins = {k: np.asarray(v) for k, v in bins.items()}
+    return {"patches": patches, "annuli": annuli, "centre": c, "rotation": R, "patch_bins": patch_bins,
             "fit_patches": da.fit_power_law(patches["Sigma_gas"], patches["Sigma_SFR"], gas_threshold),
             "fit_annuli": da.fit_power_law(annuli["Sigma_gas"][annuli["N_gas"] > 0],
                                            annuli["Sigma_SFR"][annuli["N_gas"] > 0], gas_threshold),
@@ -535,6 +548,9 @@ def format_ks_table(res: dict, source: str, snap: DiscSnapshot) -> str:
         f"# fits: least squares in log-log over Sigma_SFR > 0 and Sigma_gas > {s['gas_threshold']:g} Msun pc^-2",
         _fit_line("patches", res["fit_patches"]),
         _fit_line("annuli", res["fit_annuli"]),
+        "# patch means in 0.2 dex bins of Sigma_gas, zeros included (<Sigma_gas> <Sigma_SFR> N): " + "; ".join(
+            f"{g:.4g} {f:.4g} {n:d}" for g, f, n in zip(res["patch_bins"]["Sigma_gas"],
+                                                       res["patch_bins"]["Sigma_SFR"], res["patch_bins"]["N"])),
         ("# kind: patch (x, y = its centre, R = nan) or annulus (R_in, R_out; x, y = nan); N_sf: young stars "
          "or gas with SFR > 0"),
         "# " + " ".join(KS_COLUMNS),
@@ -568,6 +584,11 @@ def _plot_ks(path, res, source) -> None:
               label=f"{res['settings']['patch_kpc']:g} kpc patches ({int(ok.sum())}; {int((~ok).sum())} without SFR)")
     oka = a["Sigma_SFR"] > 0
     ax.loglog(a["Sigma_gas"][oka], a["Sigma_SFR"][oka], "s-", ms=4, color="C3", label="annuli")
+    pb = res.get("patch_bins")
+    if pb is not None and pb["Sigma_gas"].size:
+        okb = pb["Sigma_SFR"] > 0
+        ax.loglog(pb["Sigma_gas"][okb], pb["Sigma_SFR"][okb], "D-", ms=4, color="C2",
+                  label="patch means per 0.2 dex of $\\Sigma_{\\rm gas}$ (zeros included)")
     for fit, col in ((res["fit_patches"], "C0"), (res["fit_annuli"], "C3")):
         if math.isfinite(fit["slope"]):
             ax.loglog(g, 10.0 ** fit["log_amplitude"] * g ** fit["slope"], "--", color=col, lw=1,
