@@ -4,7 +4,8 @@
     eunha check PARAMS.yml [-P ...]          validate and print the resolved parameters; runs nothing
     eunha params --template                  print a documented template generated from the schema
     eunha ics PARAMS.yml [-o ICS.hdf5] [--plot PNG] [--gadget-velocities]
-                                             write cosmological initial conditions (eunha.ics.cosmological)
+                                             write a problem's initial conditions to a file (cosmological:
+                                             eunha.ics.cosmological; others: eunha.ics.problem_file)
     eunha glass OUTPUT.hdf5 --particles-per-side N [--seed S] [--plot PNG]
                                              glass pre-initial conditions (eunha.ics.glass)
     eunha analyse power SNAPSHOT [--grid N] [--assignment cic|tsc] [--species all,dm,gas] [--plot PNG]
@@ -64,7 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     from .ics.cosmological import add_ics_arguments
     from .ics.glass import add_glass_arguments
 
-    ic = sub.add_parser("ics", help="write cosmological initial conditions (CAMB spectra, 2LPT) to a file")
+    ic = sub.add_parser("ics", help="write initial conditions to a file (cosmological: CAMB spectra, 2LPT; "
+                        "or any built-in problem)")
     add_ics_arguments(ic)
 
     g = sub.add_parser("glass", help="make a glass pre-initial-condition file (White 1994)")

@@ -498,7 +498,7 @@ def add_ics_arguments(parser: argparse.ArgumentParser) -> None:
     caller's common arguments may be added before).
     """
     if not _has_dest(parser, "params"):
-        parser.add_argument("params", help="YAML parameter file (InitialConditions.type: cosmological)")
+        parser.add_argument("params", help="YAML parameter file (any built-in InitialConditions.type)")
     if not _has_dest(parser, "overrides"):
         parser.add_argument("-P", dest="overrides", action="append", default=[], metavar="Section:key=value",
                             help="override one parameter (repeatable)")
@@ -541,7 +541,8 @@ def _plot(path: str, measured: dict[str, dict], params: Parameters) -> None:
 
 
 def ics_command(args: argparse.Namespace) -> int:
-    """``eunha ics``: build the cosmological ICs of a parameter file, write them, log P(k) vs the input.
+    """``eunha ics``: build the cosmological ICs of a parameter file, write them, log P(k) vs the input (any other
+    built-in problem: :func:`eunha.ics.problem_file.problem_ics_command`).
 
     Returns 0; bad input or an unwritable file raise ``ValueError`` with a one-line message naming the file
     (the command line turns it into ``eunha: error: ...`` and exit status 2).
@@ -556,9 +557,16 @@ def ics_command(args: argparse.Namespace) -> int:
         logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     try:
         params = load_parameters(args.params, getattr(args, "overrides", None) or [])
+        if not isinstance(params.InitialConditions, CosmologicalICs):
+            from .problem_file import problem_ics_command
+
+            if args.plot or getattr(args, "gadget_velocities", False):
+                fail(f"{args.params}: --plot and --gadget-velocities are for cosmological initial conditions "
+                     f"(InitialConditions.type is {params.InitialConditions.type!r})")
+            return problem_ics_command(args, params)
         _cosmological_section(params)
     except (ConfigError, ValueError) as exc:
-        fail(f"{args.params}: {exc}")
+        fail(f"{args.params}: {exc}" if not str(exc).startswith(str(args.params)) else str(exc))
     out = args.output or str(Path(args.params).with_name(Path(args.params).stem + "_ics.hdf5"))
     try:
         parts = make_cosmological(params)

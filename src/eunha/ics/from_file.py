@@ -6,7 +6,9 @@ Files written by eunha and by other tools (MUSIC, monofonIC, N-GenIC style) are 
 
 Read per particle type (0 gas, 1 dark matter, 4 stars): ``Coordinates`` (required), ``Masses`` (or the Header
 ``MassTable`` entry), ``Velocities`` (default 0), ``ParticleIDs`` (default 1..N, offset per type), and for gas
-``InternalEnergy`` (specific, physical) or ``Entropy``.  Any float or integer width is accepted; a per-particle
+``InternalEnergy`` (specific, physical) or ``Entropy``; where present ``Metallicity`` (gas and stars) and the stars'
+``BirthTime`` (or GADGET-4's ``StellarFormationTime``; the scale factor in cosmological runs), ``InitialMass`` and
+``BirthDensity`` (:data:`OPTIONAL_DATASETS`).  Any float or integer width is accepted; a per-particle
 scalar may be stored ``(N,)`` or ``(N, 1)`` (SWIFT's ``makeIC.py`` scripts write ``Masses``, ``InternalEnergy``
 and ``ParticleIDs`` so), vectors ``(N, k)`` with ``Run.dimension <= k <= 3`` (missing components are 0).
 ``ParticleIDs`` of any signed or unsigned integer width must be non-negative and fit a signed 64-bit integer.
@@ -66,6 +68,15 @@ __all__ = ["BOX_RTOL", "SCALE_FACTOR_RTOL", "ic_files", "read_initial_conditions
 log = logging.getLogger(__name__)
 
 _KINDS = {0: "gas", 1: "dm", 4: "stars"}
+#: optional per-particle scalars read where a file has them: dataset -> field, per kind (written by `eunha ics`
+#: for the built-in problems, eunha.ics.problem_file, and by eunha's snapshots); GADGET-4's StellarFormationTime is
+#: read as BirthTime where that is absent
+OPTIONAL_DATASETS = {
+    "gas": {"Metallicity": "metallicity"},
+    "stars": {"BirthTime": "birth_time", "InitialMass": "initial_mass", "BirthDensity": "birth_density",
+              "Metallicity": "metallicity"},
+}
+_OPTIONAL_ALIASES = {"BirthTime": "StellarFormationTime"}
 #: largest relative difference between the file's BoxSize and Run.box_size (rounding of unit conversions only)
 BOX_RTOL = 1e-6
 #: relative difference between the file's scale factor and time_begin above which a warning is logged
@@ -155,7 +166,7 @@ def read_initial_conditions(path: str, params: Parameters) -> dict[str, Particle
         if n == 0:
             continue
         where = f"{where0}: PartType{ptype}"
-        for name in ("Velocities", "ParticleIDs", "InternalEnergy", "Entropy"):
+        for name in ("Velocities", "ParticleIDs", "InternalEnergy", "Entropy", *OPTIONAL_DATASETS.get(kind, {})):
             have = [name in p for p in plist]
             if any(have) and not all(have):
                 raise ValueError(f"{where}/{name}: present in some files of the set but not in others")
@@ -199,6 +210,8 @@ def read_initial_conditions(path: str, params: Parameters) -> dict[str, Particle
                 ps.pending_internal_energy = u * f_v**2 if f_v != 1.0 else u
             else:
                 ps.set("entropy", entropy * f_entropy if f_entropy != 1.0 else entropy)
+        _set_optional(ps, kind, cat, where, ids, {"Metallicity": 1.0, "InitialMass": f_m, "BirthDensity": f_m / f_l**3,
+                                                  "BirthTime": 1.0 if cosmological else f_l / f_v})
         out[kind] = ps
         all_ids.append(ids)
         n_before += n
@@ -367,7 +380,37 @@ def _read_group(g: h5py.Group, where: str, ptype: int, table_mass: float, ndim: 
             arr = get(name)
             if arr is not None:
                 out[name] = arr.astype(np.float64)
+    for name in OPTIONAL_DATASETS.get(_KINDS[ptype], {}):
+        arr = get(name)
+        if arr is None and name in _OPTIONAL_ALIASES:
+            arr = get(_OPTIONAL_ALIASES[name])
+        if arr is not None:
+            out[name] = arr.astype(np.float64)
     return out
+
+
+def _set_optional(ps: ParticleSet, kind: str, cat: dict, where: str, ids, factors: dict) -> None:
+    """Fields of :data:`OPTIONAL_DATASETS` present in the file, in internal units (BirthTime: time, or the scale
+    factor in cosmological runs, which needs no conversion); metallicities in [0, 1), masses and densities > 0."""
+    from ..particles import METALLICITY
+    from ..star_formation.katz92 import STAR_FIELDS
+
+    specs = {f.name: f for f in (METALLICITY, *STAR_FIELDS)}
+    for name, field in OPTIONAL_DATASETS.get(kind, {}).items():
+        arr = cat.get(name)
+        if arr is None:
+            continue
+        bad = ~np.isfinite(arr)
+        if name == "Metallicity":
+            bad |= (arr < 0) | (arr >= 1)
+        elif name in ("InitialMass", "BirthDensity"):
+            bad |= arr < 0
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"{where}/{name}: invalid value {arr[i]} for particle ID {ids[i]}")
+        if field not in ps.data:
+            ps.add_fields((specs[field],))
+        ps.set(field, arr * factors[name] if factors[name] != 1.0 else arr)
 
 
 def _wrap_rounding(pos: np.ndarray, box: np.ndarray, ndim: int) -> None:
