@@ -12,6 +12,7 @@ gas in 1 kpc rings against the model's circular velocity (--profiles PNG draws t
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -122,7 +123,10 @@ def main(argv=None) -> int:
     return 0
 
 
-def _profiles(model, G, x, v, m, xg, vg, edges=np.arange(1.0, 16.0, 1.0)):
+PROFILE_EDGES = np.arange(1.0, 16.0, 1.0)  # kpc
+
+
+def _profiles(model, G, x, v, m, xg, vg, edges=PROFILE_EDGES):
     """Stellar Q(R) = sigma_R kappa / (3.36 G Sigma) and mean v_phi(R) of stars and gas in rings; model v_c."""
     from eunha.ics.disc_galaxy import circular_velocity_sq, epicyclic
 
@@ -134,7 +138,7 @@ def _profiles(model, G, x, v, m, xg, vg, edges=np.arange(1.0, 16.0, 1.0)):
     mid = 0.5 * (edges[1:] + edges[:-1])
     kappa = np.sqrt(epicyclic(model, mid)[2])
     out = {"R": mid, "Q": [], "vphi_star": [], "vphi_gas": [], "vc": np.sqrt(circular_velocity_sq(model, mid))}
-    for k, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
+    for k, (lo, hi) in enumerate(itertools.pairwise(edges)):
         s, g = (R >= lo) & (R < hi), (Rg >= lo) & (Rg < hi)
         sigma = float(np.sum(m[s])) / (math.pi * (hi * hi - lo * lo))
         out["Q"].append(float(np.std(vr[s])) * kappa[k] / (3.36 * G * sigma) if s.any() else math.nan)

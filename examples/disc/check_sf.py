@@ -20,6 +20,7 @@ Exit status 0 always (a report, not a test); the README states the measured valu
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -42,7 +43,7 @@ def _report(name, part, lo, hi, floor=None):
     within = float(np.mean(np.abs(off) <= 0.3))
     edges = 10.0 ** np.arange(math.floor(np.log10(lo) * 5) / 5, np.log10(hi) + 0.2, 0.2)
     rows = []
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in itertools.pairwise(edges):
         m = sel & (g >= a) & (g < b)
         if m.sum() == 0:
             continue
@@ -97,7 +98,7 @@ def main(argv=None) -> int:
     edges = np.arange(0.0, t_log[-1] + 50.0, 50.0)
     print("star formation rate in 50 Myr bins (Msun/yr): " + ", ".join(
         f"{a:.0f}-{b:.0f}: {(np.interp(b, t_log, m_formed) - np.interp(a, t_log, m_formed)) / ((b - a) * 1e6):.3g}"
-        for a, b in zip(edges[:-1], edges[1:]) if b <= t_log[-1] + 1e-6))
+        for a, b in itertools.pairwise(edges) if b <= t_log[-1] + 1e-6))
 
     m_star_new = None
     st = snap.stars
@@ -146,7 +147,7 @@ def main(argv=None) -> int:
         ax.plot(t_log, sfr_inst, lw=0.6, color="0.6", label="instantaneous (gas)")
         centres = 0.5 * (edges[1:] + edges[:-1])
         rates = [(np.interp(b, t_log, m_formed) - np.interp(a, t_log, m_formed)) / ((b - a) * 1e6)
-                 for a, b in zip(edges[:-1], edges[1:])]
+                 for a, b in itertools.pairwise(edges)]
         ax.step(centres, rates, where="mid", color="C0", label="stars formed per 50 Myr")
         ax.set_xlabel("t [Myr]")
         ax.set_ylabel("SFR [Msun/yr]")

@@ -51,7 +51,7 @@ def run(tmp_path_factory):
 def _columns(path):
     names = None
     for line in path.read_text().splitlines():
-        if line.startswith("# step") or line.startswith("#step"):
+        if line.startswith(("# step", "#step")):
             names = line.lstrip("#").split()
     return names, np.loadtxt(path, comments="#", ndmin=2)
 

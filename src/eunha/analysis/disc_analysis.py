@@ -310,6 +310,17 @@ def projected_kernel(R, h):
     return g / np.asarray(h, dtype=np.float64) ** 2
 
 
+@njit(cache=True, inline="always")
+def _table_at(table, q, nt):
+    """Linear interpolation of the projected kernel ``table`` (nt + 1 points on [0, 1]) at q in [0, 1)."""
+    t = q * nt
+    it = int(t)
+    if it >= nt:
+        it = nt - 1
+    f = t - it
+    return table[it] * (1.0 - f) + table[it + 1] * f
+
+
 @njit(cache=True)
 def _deposit(x, y, h, w, x0, y0, dx, dy, nx, ny, table, big):
     """Maps (K, nx, ny) of sum_p w[k, p] W_p(pixel) / (dx dy), each particle's footprint normalised to 1
@@ -341,12 +352,7 @@ def _deposit(x, y, h, w, x0, y0, dx, dy, nx, ny, table, big):
                     ddy = (j + 0.5 - fy) * dy
                     q = math.sqrt(ddx * ddx + ddy * ddy) / hp
                     if q < 1.0:
-                        t = q * nt
-                        it = int(t)
-                        if it >= nt:
-                            it = nt - 1
-                        f = t - it
-                        total += table[it] * (1.0 - f) + table[it + 1] * f
+                        total += _table_at(table, q, nt)
         if not total > 0.0:
             # no pixel centre inside the kernel: everything into the pixel holding the particle
             i = int(math.floor(fx))  # noqa: RUF046 (numba)
@@ -362,12 +368,7 @@ def _deposit(x, y, h, w, x0, y0, dx, dy, nx, ny, table, big):
                 ddy = (j + 0.5 - fy) * dy
                 q = math.sqrt(ddx * ddx + ddy * ddy) / hp
                 if q < 1.0:
-                    t = q * nt
-                    it = int(t)
-                    if it >= nt:
-                        it = nt - 1
-                    f = t - it
-                    g = (table[it] * (1.0 - f) + table[it + 1] * f) * norm
+                    g = _table_at(table, q, nt) * norm
                     for k in range(nk):
                         out[k, i, j] += w[k, p] * g
     return out

@@ -52,7 +52,6 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-import os
 import sys
 from pathlib import Path
 
@@ -369,30 +368,21 @@ def _check_targets(*targets) -> None:
 
 
 def _write_text(path, text: str) -> None:
-    out = Path(path)
-    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, out)
-    except OSError as exc:
-        if tmp.exists():
-            tmp.unlink()
-        raise ValueError(f"{out}: cannot write: {exc.strerror or exc}") from None
+    from ..io.atomic import atomic_file_write
+
+    atomic_file_write(path, lambda tmp: tmp.write_text(text))
 
 
 def _save_figure(fig, path) -> None:
     import matplotlib.pyplot as plt
 
-    tmp = Path(path).with_name(f".{Path(path).name}.tmp-{os.getpid()}")
+    from ..io.atomic import atomic_file_write
+
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
     try:
-        fig.savefig(tmp, dpi=130, format=Path(path).suffix.lstrip(".").lower() or "png")
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot write: {exc.strerror or exc}") from None
+        atomic_file_write(path, lambda tmp: fig.savefig(tmp, dpi=130, format=fmt))
     finally:
         plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
 
 
 def _pyplot():
@@ -849,18 +839,12 @@ def map_measure(snap: DiscSnapshot, quantity="surface_density", projection="both
 def _write_map(path, res, source) -> None:
     out = Path(path)
     if out.suffix.lower() == ".npz":
-        tmp = out.with_name(f".{out.stem}.tmp-{os.getpid()}.npz")
-        try:
-            np.savez_compressed(tmp, **{k.replace("-", "_"): v for k, v in res["maps"].items()},
-                                extent_kpc=np.asarray(res["extent"]), centre_kpc=res["centre"],
-                                rotation=res["rotation"], unit=res["unit"], quantity=res["quantity"],
-                                species=res["species"], source=str(source))
-            os.replace(tmp, out)
-        except OSError as exc:
-            raise ValueError(f"{out}: cannot write: {exc.strerror or exc}") from None
-        finally:
-            if tmp.exists():
-                tmp.unlink()
+        from ..io.atomic import atomic_file_write
+
+        arrays = {k.replace("-", "_"): v for k, v in res["maps"].items()}
+        atomic_file_write(out, lambda tmp: np.savez_compressed(
+            tmp, **arrays, extent_kpc=np.asarray(res["extent"]), centre_kpc=res["centre"], rotation=res["rotation"],
+            unit=res["unit"], quantity=res["quantity"], species=res["species"], source=str(source)), suffix=".npz")
         return
     lines = [f"# {res['quantity']} map of {res['species']} [{res['unit']}] from {source}",
              (f"# {res['pixels']} x {res['pixels']} pixels over {res['width_kpc']:g} kpc, centre "

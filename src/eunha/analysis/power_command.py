@@ -272,14 +272,13 @@ def _plot(path: str, spectra: dict[str, dict], source: str) -> None:
     ax.set_title(Path(source).name)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    tmp = Path(path).with_name(f".{Path(path).name}.tmp-{os.getpid()}")
+    from ..io.atomic import atomic_file_write
+
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
     try:
-        fig.savefig(tmp, dpi=130, format=Path(path).suffix.lstrip(".").lower() or "png")
-        os.replace(tmp, path)
+        atomic_file_write(path, lambda tmp: fig.savefig(tmp, dpi=130, format=fmt), error=OSError)
     finally:
         plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
 
 
 def add_power_arguments(parser: argparse.ArgumentParser) -> None:
@@ -311,15 +310,9 @@ def power_command(args: argparse.Namespace) -> int:
     table = format_power_table(spectra, str(args.snapshot))
     sys.stdout.write(table)
     if args.output:
-        out = Path(args.output)
-        tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-        try:
-            tmp.write_text(table)
-            os.replace(tmp, out)
-        except OSError as exc:
-            if tmp.exists():
-                tmp.unlink()
-            raise ValueError(f"{out}: cannot write: {exc.strerror or exc}") from None
+        from ..io.atomic import atomic_file_write
+
+        atomic_file_write(args.output, lambda tmp: tmp.write_text(table))
     if args.plot:
         try:
             _plot(args.plot, spectra, str(args.snapshot))

@@ -27,7 +27,7 @@ import numpy as np
 from ..config.schema import Parameters
 from ..particles import ParticleSet
 
-__all__ = ["write_problem_file", "problem_ics_command"]
+__all__ = ["problem_ics_command", "write_problem_file"]
 
 logger = logging.getLogger(__name__)
 
@@ -96,8 +96,8 @@ def write_problem_file(params: Parameters, path, parts: dict[str, ParticleSet]) 
 def problem_ics_command(args: argparse.Namespace, params: Parameters) -> int:
     """``eunha ics`` for a non-cosmological problem: build, write, say how to run the file.  Returns 0; bad input
     raises ``ValueError`` with a one-line message naming the parameter file."""
-    from . import ICError, make_initial_conditions
     from ..problems.registry import get_problem
+    from . import ICError, make_initial_conditions
 
     if not logging.getLogger().handlers:
         logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)

@@ -26,6 +26,7 @@ import h5py
 
 __all__ = [
     "OutputError",
+    "atomic_file_write",
     "atomic_h5_write",
     "commit_temporaries",
     "ensure_writable_directory",
@@ -237,3 +238,21 @@ def ensure_writable_directory(directory: str | os.PathLike, *, needed_bytes: int
                 f"{needed_bytes / 2**20:.1f} MiB needed"
             )
     return directory
+
+
+def atomic_file_write(path: str | os.PathLike, write: Callable[[Path], None], error: type[Exception] = ValueError,
+                      suffix: str = "") -> None:
+    """Write a small file (a table, a figure, an ``.npz``) by ``write(temporary_path)`` and rename it onto
+    ``path``; an OS error removes the temporary file and raises ``error("<path>: cannot write: <reason>")``.
+    ``suffix`` is appended to the temporary name for writers that choose the format by extension
+    (``numpy.savez`` appends ``.npz`` otherwise).  No fsync: for analysis outputs, not snapshots."""
+    out = Path(path)
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}{suffix}")
+    try:
+        write(tmp)
+        os.replace(tmp, out)
+    except OSError as exc:
+        raise error(f"{out}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        if tmp.exists():
+            tmp.unlink()
