@@ -12,7 +12,8 @@ the usual KDK predictor).  The second half kick then uses the *new* acceleration
 The factors come from the clock (:mod:`eunha.timestep.clock`): time differences in a Newtonian run, GADGET's
 drift/kick integrals in ln a in a cosmological one.  In the formulas above ``a dt`` becomes
 ``acc * gravkick + acc_hydro * hydrokick``, ``v dt`` becomes ``vel * drift`` and a scheme variable moves by
-``rate * physical_time``.
+``rate * physical_time``.  A variable the scheme lists in ``POSITIVE`` (the entropy) is lowered by at most half in
+one half kick (its rate clamped: :func:`_limit_decrease`) and in a prediction, as in GADGET-2 and SWIFT.
 
 TreePM with a long-range step (``Gravity.long_range_step``): the PM acceleration ``acc_pm`` is computed and
 kicked only at the ends of the largest step (every ``2**max_bin`` ticks, all particles synchronised), the
