@@ -6,8 +6,8 @@ Checked:
 * the run ends without a non-finite value, forms stars and explodes some of them (the 5 Gyr old initial stars
   never do: the okamoto08 fix for stars older than their last SN II progenitor);
 * mass: gas + stars conserved to round-off (SN ejecta return mass from stars to gas);
-* energy: the run's own check (E_tot - E_gained + E_lost against E_0) closes to ENERGY_TOL of the energy that
-  flows (|E_gained| + |E_lost|), where the kicks of block steps are the only error source left;
+* energy: the run's own check (E_tot - E_gained + E_lost against E_0) closes to ENERGY_TOL (1%) of the energy
+  that flows through the subgrid models (|E_gained| + |E_lost|; measured 0.1%);
 * stars formed against the integral of the gas's instantaneous SFR logged in sfr.txt: within 4 sigma of the
   binomial count (each conversion takes a whole gas particle);
 * the analyses: the map holds the gas mass within its field, the phase diagram the whole gas mass, and the
@@ -32,8 +32,9 @@ pytestmark = pytest.mark.skipif(not HAVE_DATA, reason=f"cooling tables or yields
 
 MYR = 1.0 / 977.792221  # the example's time unit is 977.8 Myr
 T_END_MYR = 8.0
-#: energy check, relative to the energy that flows through cooling and feedback
-ENERGY_TOL = 0.05
+#: energy check, relative to the energy that flows through cooling and feedback (measured 1.0e-3: -0.15 of 155
+#: internal units against |E_tot| = 2.7e5); stars formed: measured 8 against 9.3 expected from the logged SFR
+ENERGY_TOL = 0.01
 
 
 @pytest.fixture(scope="module")
