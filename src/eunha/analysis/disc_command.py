@@ -889,9 +889,9 @@ def map_command(args: argparse.Namespace) -> int:
                       args.star_neighbours, args.centre, args.align, args.mu, args.tables_dir)
     for v, m in res["maps"].items():
         good = m[np.isfinite(m)]
-        print(f"{res['species']} {res['quantity']} {v}: {m.shape[0]}x{m.shape[1]} pixels, "
-              f"{f'min {good.min():.4g} max {good.max():.4g}' if good.size else 'empty'} {res['unit']}; "
-              f"mass in map {res['mass_in_map'][v]:.6e} of {res['mass_total']:.6e} Msun")
+        log.info("%s %s %s: %dx%d pixels, %s %s; mass in map %.6e of %.6e Msun", res["species"], res["quantity"],
+                 v, m.shape[0], m.shape[1], f"min {good.min():.4g} max {good.max():.4g}" if good.size else "empty",
+                 res["unit"], res["mass_in_map"][v], res["mass_total"])
     if args.output:
         _write_map(args.output, res, args.snapshot)
     if args.plot:
